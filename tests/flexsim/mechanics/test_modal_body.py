@@ -158,15 +158,35 @@ def test_free_spinning_flexible_body_conserves_energy_and_momentum():
     """No gravity, no joints. With the SID's Oe.m1 taken out (its rotational counterpart,
     a quadratic J, is not in a SID) the equations are Lagrangian: energy and linear momentum
     are conserved to the tolerance. Angular momentum is conserved up to the SID's
-    truncation: the rotation equation lacks the O(q q' w) term of int u x (2 w x u') dm
-    (Gr carries no first-order part), so its drift must scale with the amplitude squared."""
+    truncation: the rotation equation lacks the term of int u x (2 w x u') dm that is
+    bilinear in (q, q') (Gr carries no first-order part).
+
+    That drift is not a pure power of the modal velocity amplitude a (qd0 = a v): the spin
+    alone deflects the bar (a centrifugal part q_s of q that does not scale with a), so the
+    missing term q q' has parts in a^0, a^1 (q_s with the excited part), a^2, a^3 ... and a
+    ratio of two drifts is a power law only in a range not known beforehand (the former
+    check dH(1) / dH(0.1) = 100 +- 20 measured 126: the a^1 and a^3 parts). The part of
+    the drift even in a, minus the unexcited drift,
+    ``S(a) = max_t |(dH(a) + dH(-a)) / 2 - dH(0)|``, is ``a^2 A2 (1 + O(a^2))`` exactly,
+    so S(a) / S(a/2) -> 4 with an O(a^2) error.
+    """
     E, P, H, flex = _spin(1.0)
     assert flex > 1e-2  # it really flexes
-    # tolerance 1e-10 on ~100 steps: ~1e-9 relative
+    # tolerance 1e-10 on ~100 steps: ~1e-9 relative (energy: measured 2e-11)
     assert np.ptp(E) / E[0] < 1e-8
     assert np.ptp(P, axis=0).max() < 1e-8
-    E2, P2, H2, _ = _spin(0.1)
-    assert np.ptp(E2) / E2[0] < 1e-8
-    dH, dH2 = np.ptp(H, axis=0).max(), np.ptp(H2, axis=0).max()
-    assert dH < 1e-2 * np.linalg.norm(H[0])
-    assert dH / dH2 == pytest.approx(100.0, rel=0.2)  # second order in the amplitude
+    assert np.ptp(H, axis=0).max() < 1e-2 * np.linalg.norm(H[0])  # truncation only (measured 2e-3)
+    drift = {}
+    for a in (0.0, 0.1, -0.1, 0.2, -0.2):
+        E2, P2, H2, _ = _spin(a)
+        assert np.ptp(E2) / E2[0] < 1e-8 and np.ptp(P2, axis=0).max() < 1e-8
+        drift[a] = H2 - H2[0]
+
+    def even(a):
+        return np.abs(0.5 * (drift[a] + drift[-a]) - drift[0.0]).max()
+
+    # The O(a^2) relative correction of the ratio is ~0.02 a^2 (measured ratios 4.001,
+    # 4.004, 4.016, 4.061 at a = 0.1, 0.2, 0.4, 0.8): 1e-3 at a = 0.2; the integration
+    # error (tolerance 1e-10, |H| ~ 4) is ~1e-5 of S(0.1) = 6.5e-5. 5 % covers both many
+    # times over and still tells a^2 from a drift linear (ratio 2) or cubic (8) in a.
+    assert even(0.2) / even(0.1) == pytest.approx(4.0, rel=0.05)  # second order in the amplitude
