@@ -23,6 +23,7 @@ import numpy as np
 
 from flexsim.errors import FlexsimError, SimulationError
 
+from .monitor import MONITOR_MAX_SKIP, StabilityMonitor  # noqa: F401  (re-exported)
 from .solvers.base import SolverSettings, get_integrator
 from .solvers.initial import (assemble_positions, assemble_velocities, elastic_locking_rows,
                               static_equilibrium)
@@ -126,127 +127,6 @@ def initial_state(system, t0: float = 0.0, start: str = "initial"):
     u = assemble_velocities(system, t0, c, u)
     system.accept(t0, c, u, every_step=False)
     return c, u, tuple(dropped)
-
-
-#: Output samples the stability monitor may skip between checks of a body far from a
-#: bifurcation (its cost is then spread over this many samples).
-MONITOR_MAX_SKIP = 9
-
-
-class StabilityMonitor:
-    """Watches the elastic tangent stiffness of the flexible bodies with second-order terms.
-
-    At output samples (every sample near a bifurcation, every few samples far from one,
-    see :meth:`_schedule`), the smallest generalized eigenvalue of
-    ``(K_t, Me)`` (``K_t`` from :meth:`flexsim.mbs.System.elastic_tangent_stiffness`, an
-    angular frequency squared [1/s^2]) is computed per body; the first time it is <= 0 the
-    body's note is logged as a WARNING and kept in :attr:`notes`: the load has passed a
-    bifurcation (buckling, divergence), where the linearized second-order model stops being valid.
-    """
-
-    def __init__(self, system):
-        self.system = system
-        self.bodies = [b for b, body in enumerate(system.bodies)
-                       if body.nq and getattr(body, "second_order", False)
-                       and (body.Ct1 is not None or body.Oe1 is not None
-                            or any(f.Phi1 is not None for f in body.frames.values()))]
-        self._inv_chol = {}
-        for b in list(self.bodies):
-            Me = self.system.bodies[b].Me
-            try:
-                self._inv_chol[b] = np.linalg.inv(np.linalg.cholesky(0.5 * (Me + Me.T)))
-            except np.linalg.LinAlgError:
-                log.warning("body %r: Me is not positive definite; no stability monitor",
-                            system.bodies[b].name)
-                self.bodies.remove(b)
-        self._ct1 = {b: system.bodies[b].Ct1.reshape(system.bodies[b].nq, 3, -1)
-                     for b in self.bodies if system.bodies[b].Ct1 is not None}
-        self._last_v: tuple | None = None
-        self.notes: list[str] = []
-        self._done: set[int] = set()
-        #: last smallest eigenvalue [1/s^2] per body index
-        self.lowest: dict[int, float] = {}
-        self._first: dict[int, float] = {}
-        #: samples left to skip, and samples since the last check, per body index
-        self._skip: dict[int, int] = {b: 0 for b in self.bodies}
-        self._since: dict[int, int] = {b: 0 for b in self.bodies}
-        system.monitor_bodies = tuple(self.bodies)
-
-    def _accelerations(self, t, u) -> dict:
-        """Origin accelerations [m/s^2, world] of the bodies with Ct.m1, as the backward
-        difference of the sampled velocities (zero at the first sample): an O(output step)
-        estimate, good enough for a sign test and free (an index-1 solve per sample would
-        double the cost of the output records)."""
-        if not self._ct1:
-            return {}
-        off = self.system.layout.off
-        v = {b: np.array(u[off[b]:off[b] + 3]) for b in self._ct1}
-        last, self._last_v = self._last_v, (t, v)
-        if last is None or t <= last[0]:
-            return {b: np.zeros(3) for b in v}
-        return {b: (v[b] - last[1][b]) / (t - last[0]) for b in v}
-
-    def check(self, t, c, u, lam) -> None:
-        """Test the bodies at one output sample (after :meth:`System.record` at this state,
-        whose tangent stiffness is reused, or standalone)."""
-        todo = []
-        for b in self.bodies:
-            if b in self._done:
-                continue
-            self._since[b] += 1
-            if self._skip[b] > 0:
-                self._skip[b] -= 1
-            else:
-                todo.append(b)
-        accel = self._accelerations(t, u)
-        if not todo:
-            self._plan()
-            return
-        t_rec, tangents = self.system.last_tangent
-        if t_rec != t or any(b not in tangents for b in todo):
-            tangents = self.system.elastic_tangent_stiffness(t, c, u, lam, todo)
-        R = c.R
-        for b in todo:
-            K = tangents[b]
-            if b in self._ct1:
-                da = np.tensordot(self._ct1[b], R[b].T @ accel[b], axes=([1], [0]))
-                K = K + 0.5 * (da + da.T)
-            Li = self._inv_chol[b]
-            low = float(np.linalg.eigvalsh(Li @ K @ Li.T)[0])
-            self._schedule(b, low)
-            self.lowest[b] = low
-            if low <= 0.0:
-                self._done.add(b)
-                note = (f"body {self.system.bodies[b].name}: the elastic stiffness lost positive "
-                        f"definiteness at t = {t:.6g} s (load beyond the bifurcation/buckling "
-                        "load); the linearized second-order model is not valid beyond this time")
-                log.warning(note)
-                self.notes.append(note)
-        self._plan()
-
-    def _schedule(self, b: int, low: float) -> None:
-        """Samples to skip before body ``b`` is checked again.
-
-        A body far from a bifurcation (smallest eigenvalue above a quarter of its first value)
-        is checked less often, as long as the eigenvalue's present rate of fall could not take
-        it to that quarter within twice the skip; near it every sample is checked, so the note
-        keeps the output-step resolution where it matters.
-        """
-        first = self._first.setdefault(b, low)
-        prev, since = self.lowest.get(b), max(self._since[b], 1)
-        self._since[b] = 0
-        margin = low - 0.25 * first
-        if first <= 0.0 or margin <= 0.0:
-            self._skip[b] = 0
-            return
-        fall = 0.0 if prev is None else max(prev - low, 0.0) / since  # per sample
-        reach = np.inf if fall == 0.0 else margin / fall
-        self._skip[b] = int(min(MONITOR_MAX_SKIP, max(reach / 2.0 - 1.0, 0.0))) if prev is not None else 0
-
-    def _plan(self) -> None:
-        """Tell the system which bodies the next output record computes the tangent of."""
-        self.system.monitor_bodies = tuple(b for b in self.bodies
-                                           if b not in self._done and self._skip[b] == 0)
 
 
 def simulate(system, settings, on_output=None, progress=None) -> RunStats:

@@ -3,6 +3,8 @@
 Every method runs the scene over its settings (tolerances or steps) with a CPU
 budget, and each run gets one verdict (checked in this order):
 
+``wrong``          the run stopped on an elastic runaway of a body (the stability monitor,
+                   :mod:`flexsim.monitor`): the model, not the method, gives no usable answer;
 ``divergence``     the run stopped on a non-finite state, a diverged Newton
                    iteration or a singular system, or finished with non-finite signals;
 ``step-collapse``  the step size controller drove the step below its minimum;
@@ -25,6 +27,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from flexsim.errors import FlexsimError
+from flexsim.monitor import RUNAWAY
 
 from .metrics import ReferenceCache, compute_reference, signal_errors, worst
 from .output import atomic_write_text, fmt_error, machine_info, markdown_table, save_figure, write_csv
@@ -58,6 +61,8 @@ def classify(outcome: RunOutcome, *, errors: Mapping[str, float] | None = None,
     msg = outcome.message or ""
     low = msg.lower()
     if not outcome.ok:
+        if RUNAWAY in low:
+            return "wrong", msg
         if "budget" in low:
             return "budget", msg
         if any(k in low for k in _COLLAPSE):

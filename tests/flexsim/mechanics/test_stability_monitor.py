@@ -10,11 +10,17 @@ from __future__ import annotations
 
 import logging
 import math
+import re
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import flexsim
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "studies"))
+import study_models as sm  # noqa: E402  (Kane's spin-up beam, shared with the studies' tests)
 
 L = 1.67683        # m
 D = 0.0260255      # m, solid circle
@@ -146,3 +152,106 @@ def test_no_note_below_the_euler_load(tmp_path):
     # ramp to 0.95 P_cr: stays positive definite
     run = run_text(tmp_path, column_text(0.95 * T_CR, slope=P_CR / T_CR), "below")
     assert run.stats.notes == ()
+
+
+# ----------------------------------------------------------------- elastic runaway: the run stops
+
+def failed_run(tmp_path, text: str, name: str):
+    """Run a model that must fail; returns (RunResult, Results read back from its file)."""
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    out = tmp_path / f"{name}.results.h5"
+    run = flexsim.load(path).run(out, plot=False)
+    assert not run.ok
+    return run, flexsim.read_results(out)
+
+
+def assert_kept_up_to_the_stop(run, res, dt: float) -> None:
+    """The results file holds the failure and every output sample up to the stop, finite."""
+    assert res.stats.status == "failed" and res.stats.message == run.message
+    assert res.stats.t_reached == pytest.approx(run.stats.t_reached, abs=1e-12)
+    assert res.time[-1] == pytest.approx(run.stats.t_reached, abs=1e-12)
+    np.testing.assert_allclose(np.diff(res.time), dt, rtol=1e-9)  # no sample lost
+    for y in res.signals.values():
+        assert len(y) == len(res.time) and np.all(np.isfinite(y))
+
+
+def test_first_order_beam_spun_past_its_bending_frequency_stops_there(tmp_path):
+    """Without second-order terms a cantilever spun about its clamped end keeps the centrifugal
+    softening of its in-plane modes but not the stiffening: K_eff = Ke - w^2 Me is singular
+    exactly when the spin w reaches the first bending frequency w1, and from there the tip
+    grows exponentially (it used to run on to ~1e22 m and end in a step-size underflow blamed
+    on the mechanism). The run must stop at that time and say why; the data up to it stay."""
+    # Kane's peak angular acceleration (speed / ramp 1.875 = 3.1 rad/s^2): a faster start-up
+    # bends even the second-order beam by more than its length (the monitor stops that too)
+    speed, ramp, dt = 5.0, 3.0, 0.02
+    path = sm.spin_up_beam(tmp_path, t_end=4.0, output_step=dt, second_order=False, speed=speed,
+                           ramp_time=ramp)
+    run, res = failed_run(tmp_path, path.read_text(), "spin1")
+    assert re.fullmatch(
+        r"at t = \S+ s: body beam: elastic runaway: the effective elastic stiffness lost positive "
+        r"definiteness \(lowest eigenvalue -\S+ 1/s\^2\) at a spin of \S+ rad/s, above the first "
+        rf"elastic frequency {sm.kane_first_frequency():.6g} rad/s; .*likely cause: second-order terms "
+        r"are off for this body \(second_order = false\) while it spins.*", run.message), run.message
+    t_cross = sm.kane_crossing_time(speed, ramp)  # 1.94 s
+    # the first output sample at or after the crossing (the output step is the resolution)
+    assert t_cross <= run.stats.t_reached <= t_cross + dt + 1e-9, (t_cross, run.stats.t_reached)
+    assert_kept_up_to_the_stop(run, res, dt)
+    # with the second-order terms the same start-up stiffens the beam and runs to the end
+    path = sm.spin_up_beam(tmp_path, t_end=4.0, output_step=dt, speed=speed, ramp_time=ramp)
+    ok = run_text(tmp_path, path.read_text(), "spin2")
+    assert ok.stats.notes == ()
+
+
+def test_deflection_beyond_the_body_size_stops_the_run(tmp_path):
+    """A steel cantilever (L = 1 m, 10 mm square) under a tip force ramped slowly to past
+    F_L = 3 E I / L^2, the static load of a tip deflection equal to the beam's length: the run
+    stops when the tip deflection passes L, at F(t) = F_L."""
+    EI = 2.1e11 * 0.01**4 / 12.0
+    F_L = 3.0 * EI / 1.0**2
+    T, dt = 1.0, 5e-3  # s: F reaches F_L at T
+    text = f"""[simulation]
+t_end = {1.5 * T!r}
+integrator = "gen-alpha"
+tolerance = 1e-6
+step = 1e-3
+output_step = {dt!r}
+second_order = false
+
+[bodies.bar]
+type = "beam"
+length = 1.0
+material = "steel"
+section = {{ type = "rectangle", width = 0.01, height = 0.01 }}
+boundary = "clamped-free"
+modes = {{ bending_xy = [1, 2, 3] }}
+damping = 0.05
+
+[joints.clamp]
+type = "fixed"
+body1 = "world"
+body2 = "bar"
+frame2 = "a"
+
+[forces.tip]
+type = "force"
+body = "bar"
+frame = "b"
+direction = [0.0, -1.0, 0.0]
+resolved_in = "body"
+function = {{ type = "ramp", slope = {F_L / T!r} }}
+
+[outputs]
+signals = ["bodies.bar.node.b.displacement.y"]
+"""
+    run, res = failed_run(tmp_path, text, "overload")
+    assert re.fullmatch(r"at t = \S+ s: body bar: elastic runaway: elastic deflection \S+ m at node b "
+                        r"exceeds 1 x the body's size 1 m; likely cause: loads far beyond the "
+                        r"small-deflection range of the model .*", run.message), run.message
+    # Quasi-static tip deflection F L^3 / (3 EI): three modes hold 99.8 % of the static tip
+    # flexibility, and the dynamic response to a ramp departs from the quasi-static one by at
+    # most slope / (k omega1) = 1 / (omega1 T) = 1.9 % (omega1 = 52.5 rad/s, undamped bound).
+    print(f"stop at t = {run.stats.t_reached} s (F = F_L at {T} s)")
+    assert 0.97 * T <= run.stats.t_reached <= 1.03 * T + dt, run.stats.t_reached
+    assert_kept_up_to_the_stop(run, res, dt)
+    assert abs(res.signal("bodies.bar.node.b.displacement.y")[-2]) <= 1.0  # the sample before: within L

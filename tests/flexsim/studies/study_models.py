@@ -36,6 +36,18 @@ def kane_first_frequency() -> float:
     return 1.875104068711961**2 * math.sqrt(KANE_E * KANE_I / (KANE_RHO * KANE_A * KANE_L**4))
 
 
+def kane_crossing_time(speed: float = KANE_OMEGA, ramp_time: float = KANE_RAMP) -> float:
+    """Time [s] at which the smooth start-up (drive speed ``speed s(t / ramp_time)``, s the
+    quintic blend 10 tau^3 - 15 tau^4 + 6 tau^5) reaches the first bending frequency."""
+    from scipy.optimize import brentq
+
+    def excess(t):
+        tau = t / ramp_time
+        return speed * tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2) - kane_first_frequency()
+
+    return brentq(excess, 0.0, ramp_time, xtol=1e-12)
+
+
 def _write(directory: Path, name: str, text: str) -> Path:
     path = Path(directory) / name
     path.write_text(textwrap.dedent(text))
@@ -169,8 +181,9 @@ def stiff_beam_pendulum(directory: Path, *, t_end: float = 0.1, output_step: flo
 
 
 def spin_up_beam(directory: Path, *, t_end: float = 8.0, output_step: float = 0.05,
-                 second_order: bool = True) -> Path:
-    """Kane's cantilever on a hub spun up about z with a smooth start to KANE_OMEGA; no gravity."""
+                 second_order: bool = True, speed: float = KANE_OMEGA, ramp_time: float = KANE_RAMP) -> Path:
+    """Kane's cantilever on a hub spun up about z with a smooth start to ``speed`` [rad/s]
+    (default KANE_OMEGA) over ``ramp_time`` [s]; no gravity."""
     name = "spin2.toml" if second_order else "spin1.toml"
     return _write(directory, name, f"""\
         [simulation]
@@ -195,7 +208,7 @@ def spin_up_beam(directory: Path, *, t_end: float = 8.0, output_step: float = 0.
         body2 = "beam"
         frame2 = "a"
         axis = [0.0, 0.0, 1.0]
-        drive = {{ type = "smooth_start", speed = {KANE_OMEGA}, ramp_time = {KANE_RAMP} }}
+        drive = {{ type = "smooth_start", speed = {speed!r}, ramp_time = {ramp_time!r} }}
 
         [outputs]
         signals = ["bodies.beam.q.1", "bodies.beam.node.b.displacement.y"]

@@ -104,6 +104,12 @@ def test_classify_step_collapse_wrong_and_other():
     assert verdict == "wrong" and "error 2.00e-01 (y) > 0.05" in reason
     odd = RunOutcome("failed", "at t = 1 s: something else", 1.0, 0.0, np.zeros(1), {})
     assert classify(odd) == ("failed", "at t = 1 s: something else")
+    # the monitor's runaway stop: the model fails, not the method (its message mentions a
+    # growing deflection, not a step size or a divergence of Newton's method)
+    runaway = RunOutcome("failed", "at t = 2.65 s: body beam: elastic runaway: the effective elastic stiffness "
+                         "lost positive definiteness ...; likely cause: second-order terms are off", 2.65, 0.0,
+                         np.zeros(1), {})
+    assert classify(runaway) == ("wrong", runaway.message)
     assert classify(ok, budget=1e-9)[0] == "budget"  # finished but over the budget
 
 

@@ -88,30 +88,43 @@ def test_first_order_spinning_beam_is_grossly_wrong(tmp_path):
     """Kane's beam spun up to 10 rad/s (above its 3.8 rad/s first bending frequency).
 
     Without the second-order terms the rotation does not stiffen the beam while the
-    centrifugal softening stays: once the spin passes the first bending frequency the
-    linear model has a negative effective stiffness and its tip runs away (the paper:
-    "completely wrong results"), while the second-order model converges. A run away is
-    either a failed run (divergence, step-size collapse) or a response grossly wrong
-    against the reference.
+    centrifugal softening stays: its in-plane bending modes see K_eff = Ke - w^2 Me, which
+    loses positive definiteness exactly when the spin w passes the first bending frequency;
+    from there the tip runs away exponentially (the paper: "completely wrong results"),
+    whatever the integrator does with it. The stability monitor stops the run at the first
+    output sample past that time and names the cause; the classifier calls it ``wrong`` (the
+    model, not the method, fails). The second-order model converges.
     """
     assert sm.kane_first_frequency() < sm.KANE_OMEGA
-    so = flexsim.load(sm.spin_up_beam(tmp_path, t_end=8.0)).spec
-    fo = flexsim.load(sm.spin_up_beam(tmp_path, t_end=8.0, second_order=False)).spec
+    dt = 0.05  # output step [s]: the time resolution of the stop
+    so = flexsim.load(sm.spin_up_beam(tmp_path, t_end=8.0, output_step=dt)).spec
+    fo = flexsim.load(sm.spin_up_beam(tmp_path, t_end=8.0, output_step=dt, second_order=False)).spec
     ref = simulator_runner(so, RunSettings(tolerance=1e-7))
     second = simulator_runner(so, RunSettings(tolerance=1e-5))
     first = simulator_runner(fo, RunSettings(tolerance=1e-5))
     names = list(ref.signals)
     assert max(signal_errors(second, ref, names).values()) < 0.01  # 1e-5 against 1e-7 (measured 1.5e-3)
-    if first.ok:
-        errors = signal_errors(first, ref, names)
-        assert max(errors.values()) > 0.3
-        assert classify(first, errors=errors)[0] == "wrong"
-    else:
-        assert classify(first)[0] in ("divergence", "step-collapse"), first.message
-        # it runs away only after the spin passed the first bending frequency (t = 2.61 s
-        # on this smooth start-up), not at the start
-        assert first.t_reached > 2.6
+    assert not first.ok
+    verdict, reason = classify(first)
+    assert verdict == "wrong", reason
+    assert re.search(r"body beam: elastic runaway: the effective elastic stiffness lost positive "
+                     r"definiteness .* likely cause: second-order terms are off .*second_order = false",
+                     first.message), first.message
+    # the eigenvalue crosses zero at w = w1 (2.61 s); the monitor checks every sample near it
+    t_cross = sm.kane_crossing_time()
+    assert t_cross <= first.t_reached <= t_cross + dt + 1e-9, (t_cross, first.t_reached)
+    # the samples up to the stop are kept (every output step) and finite
+    assert first.time[-1] == pytest.approx(first.t_reached) and len(first.time) == round(first.t_reached / dt) + 1
+    tip1 = first.signals["bodies.beam.node.b.displacement.y"]
     tip = ref.signals["bodies.beam.node.b.displacement.y"]
+    assert np.all(np.isfinite(tip1))
+    n = len(tip1)
+    # grossly wrong by then: measured 3.9 m off a response of 2.0 m at its largest
+    assert abs(tip1[-1] - tip[n - 1]) > 0.3 * np.max(np.abs(tip))
+    # while the spin is slow (w < 0.2 rad/s up to 0.75 s) the two models agree: the
+    # stiffening they differ by is ~(w / w1)^2 < 0.2 % (measured 1e-4 of the largest tip)
+    early = first.time <= 0.75
+    assert np.max(np.abs(tip1[early] - tip[:n][early])) < 0.01 * np.max(np.abs(tip))
     late = ref.time > sm.KANE_RAMP + 0.5
     assert np.max(np.abs(tip[late])) < 0.3 * np.max(np.abs(tip))  # bounded: only a residual vibration left
 
