@@ -13,14 +13,16 @@ from sid_helpers import SHARED, assert_same_sid, synthetic_sid
 def test_large_sid_reads_fast(tmp_path):
     # 100 nodes, 50 modes: ~113,000 ASCII lines (7.7 MB). Measured 0.18 s on the
     # 2-core test machine (docs/sid-format.md); 5 s only catches a per-character
-    # or per-entry-allocation reader, not machine noise.
+    # or per-entry-allocation reader, not machine noise. The process's CPU time, not
+    # the wall clock: on a shared machine (8 suites on 2 cores) the wall clock of the
+    # HDF5 read measured 6.4 s while the reader itself took a fraction of that.
     sid = synthetic_sid(0, n_points=300, n_nodes=100, nq=50, extras=False)
     for name in ("big.sid_fem", "big.sid.h5"):
         path = tmp_path / name
         write_sid(path, sid)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         back = read_sid(path)
-        elapsed = time.perf_counter() - t0
+        elapsed = time.process_time() - t0
         print(f"read {name}: {elapsed:.3f} s")  # shown with pytest -s
         assert elapsed < 5.0, f"{name}: {elapsed:.2f} s"
         assert_same_sid(sid, back, rtol=5e-12 if name.endswith("fem") else 0.0)
