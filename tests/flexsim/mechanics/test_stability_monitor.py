@@ -255,3 +255,18 @@ signals = ["bodies.bar.node.b.displacement.y"]
     assert 0.97 * T <= run.stats.t_reached <= 1.03 * T + dt, run.stats.t_reached
     assert_kept_up_to_the_stop(run, res, dt)
     assert abs(res.signal("bodies.bar.node.b.displacement.y")[-2]) <= 1.0  # the sample before: within L
+
+
+def test_growth_rate_tells_a_runaway_from_a_gyroscopically_bounded_rotor():
+    """Two bending directions of a round shaft spinning at w about its axis, in the rotating
+    frame: Me = I, K = (k - w^2) I, gyroscopic G = 2 w [[0, -1], [1, 0]]. Above the critical
+    speed (w^2 > k) K is negative definite, but the roots s = i (+-w +- sqrt(k)) stay on the
+    imaginary axis (the whirl is bounded in the fixed frame); without G the root
+    s = sqrt(w^2 - k) grows."""
+    from flexsim.monitor import growth_rate
+
+    k, w = 4.0, 3.0
+    M, D, K = np.eye(2), np.zeros((2, 2)), (k - w**2) * np.eye(2)
+    G = 2.0 * w * np.array([[0.0, -1.0], [1.0, 0.0]])
+    assert abs(growth_rate(M, D, G, K)) < 1e-12 * w  # distinct roots of a 4x4 companion matrix: round-off ~1e-15 |s|
+    assert growth_rate(M, D, np.zeros((2, 2)), K) == pytest.approx(math.sqrt(w**2 - k), rel=1e-12)
