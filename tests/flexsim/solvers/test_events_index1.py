@@ -84,12 +84,19 @@ def test_bdf_locates_the_switches_its_own_error_dominates():
 
 
 @pytest.mark.parametrize("integrator, tol, bound, gain", [("rk45-index1", 1e-8, 1e-7, 30.0),
-                                                          ("radau-index1", 1e-6, 1e-6, 20.0)])
+                                                          ("radau-index1", 1e-6, 1e-5, None)])
 def test_damped_stop_rebound_with_and_without_events(integrator, tol, bound, gain):
     # A force jump c v0 at the onset, and the release where the law k p + c p' reaches zero
     # (p > 0 still): rebound speed p'(t*) of the damped half-oscillation (zeta 0.3; t* lies
-    # between a quarter and a half undamped period). Measured relative error with / without events: rk45 (1e-8) 3.3e-8 /
-    # 4.0e-6, radau (1e-6) 3.6e-7 / 2.4e-5; bounds about 3 x, gains about a third of that.
+    # between a quarter and a half undamped period). Measured relative error with / without
+    # events, OpenBLAS Haswell kernels / Nehalem kernels (OPENBLAS_CORETYPE):
+    #   rk45 (1e-8)  3.3e-8 / 4.0e-6, the same on both: bound 3 x, gain about a third of it;
+    #   radau (1e-6) 7.4e-7 / 1.7e-5 (Haswell), 1.8e-6 / 3.7e-6 (Nehalem); at 1e-7, 1e-8 the gain
+    #   is 1.3 to 5. Radau's error estimate controls the step across the force jump as well, so
+    #   without events its error is tolerance-controlled too: a gain is no property of the
+    #   method (it was 23 or 2 by the LAPACK kernels' rounding). What holds is that with the
+    #   switches located its global error stays within a few tolerances (0.5 to 1.9 x measured
+    #   at 1e-6 .. 1e-8 on both kernel sets): bound 10 x.
     c = 2.0 * 0.3 * W * M
     # (p, p') in contact: the linear flow exp(A t) from (0, v0)
     flow = lambda t: expm(np.array([[0.0, 1.0], [-K / M, -c / M]]) * t) @ [0.0, V0]
@@ -104,7 +111,9 @@ def test_damped_stop_rebound_with_and_without_events(integrator, tol, bound, gai
         assert st.status == "ok", st.message
         assert st.events == (2 if events else 0)
         errors[events] = abs(rec[-1][1]["joints/rail/velocity"][0] / rebound - 1.0)
-    assert errors[True] < bound and errors[False] > gain * errors[True], errors
+    assert errors[True] < bound, errors
+    if gain is not None:
+        assert errors[False] > gain * errors[True], errors
 
 
 def _exact_position(t):
