@@ -43,12 +43,13 @@ def openblas_cores() -> str:
         except ImportError:
             continue
         libs = os.path.join(os.path.dirname(os.path.dirname(mod.__file__)), f"{pkg}.libs")
-        for path in sorted(glob.glob(os.path.join(libs, "libscipy_openblas*.so*"))):
+        for path in sorted(glob.glob(os.path.join(libs, "lib*openblas*.so*"))):
             try:
                 lib = ctypes.CDLL(path)
             except OSError:
                 continue
-            for sym in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename"):
+            for sym in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename",
+                        "openblas_get_corename64_", "openblas_get_corename"):
                 fn = getattr(lib, sym, None)
                 if fn is not None:
                     fn.restype = ctypes.c_char_p
