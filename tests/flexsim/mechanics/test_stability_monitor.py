@@ -134,7 +134,7 @@ def test_note_at_the_euler_load(tmp_path, caplog, capsys, on_roller):
 
     path = tmp_path / "ramp.toml"
     path.write_text(column_text(T_CR + 0.006, slope=P_CR / T_CR, on_roller=on_roller))
-    with caplog.at_level(logging.WARNING, logger="flexsim.simulate"):
+    with caplog.at_level(logging.WARNING, logger="flexsim.monitor"):
         assert main(["run", str(path), "-o", str(tmp_path / "ramp.h5"), "--no-plot"]) == 0
     with h5py.File(tmp_path / "ramp.h5") as f:
         notes = str(f["stats"].attrs["notes"]).split("\n")
