@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
 
 
@@ -74,8 +76,26 @@ def summary(result, t_end: float) -> str:
     return "\n".join(f"{k:<18} {v}" for k, v in rows)
 
 
+@contextlib.contextmanager
+def stop_on_signals():
+    """SIGINT and SIGTERM end the run the same way: a :class:`flexsim.api.StopSignal` (a
+    KeyboardInterrupt naming the signal), so the results are kept and closed as interrupted."""
+    from flexsim.api import StopSignal
+
+    def stop(signum, frame):
+        raise StopSignal(signum)
+
+    saved = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in saved.items():
+            signal.signal(s, handler)
+
+
 def run(args: argparse.Namespace) -> int:
     import flexsim
+    from flexsim.api import RunInterrupted
 
     model = flexsim.load(args.model)
     overrides = dict(integrator=args.integrator, t_end=args.t_end, tolerance=args.tolerance,
@@ -83,7 +103,19 @@ def run(args: argparse.Namespace) -> int:
     settings = model.settings(**overrides)
     bar = _Bar(settings.t_end) if sys.stderr.isatty() else None
     try:
-        result = model.run(args.output, **overrides, progress=bar, plot=False if args.no_plot else None)
+        with stop_on_signals():
+            result = model.run(args.output, **overrides, progress=bar, plot=False if args.no_plot else None)
+    except RunInterrupted as exc:
+        if bar is not None:
+            bar.close()
+        result = exc.result
+        print(summary(result, settings.t_end))
+        kept = (f"the results up to t = {result.t_reached:.6g} s are in {result.results_path}"
+                if result.t_reached == result.t_reached else
+                f"no sample was recorded; {result.results_path} holds the model and status only")
+        print(f"flexsim: {args.model}: run {result.message}; {kept} (status 'interrupted')",
+              file=sys.stderr)
+        return 128 + getattr(signal.Signals, exc.signal_name.split(" ")[0], signal.SIGINT).value
     finally:
         if bar is not None:
             bar.close()

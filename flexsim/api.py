@@ -31,7 +31,7 @@ class RunResult:
     Attributes
     ----------
     status
-        ``"ok"`` or ``"failed"``.
+        ``"ok"``, ``"failed"`` or ``"interrupted"``.
     message
         Why the run stopped (for a failure: at what time and why).
     t_reached
@@ -151,11 +151,16 @@ class Model:
         -------
         RunResult
             Also when the run failed (``status = "failed"``); only errors before
-            the first step (an invalid model, no such integrator) raise.
+            the first step (an invalid model, no such integrator, an output that
+            would overwrite an input, another run writing the same output) raise.
+
+        Raises
+        ------
+        RunInterrupted
+            On SIGINT (Ctrl-C) or a :class:`StopSignal`, after the results up to the
+            last output sample were written to ``output`` (``status = "interrupted"``).
         """
-        from flexsim.build import build_system
-        from flexsim.results import ResultsStats, ResultsWriter
-        from flexsim.simulate import simulate
+        from flexsim.results import OutputLock, check_results_output
 
         settings = self.settings(integrator=integrator, t_end=t_end, tolerance=tolerance, step=step,
                                  max_cpu_time=max_cpu_time)
@@ -174,8 +179,20 @@ class Model:
             settings = dataclasses.replace(settings, options=merged)
         spec = dataclasses.replace(self.spec, simulation=settings)
         out = Path(output) if output is not None else default_results_path(spec.path)
+        check_results_output(out, model_inputs(spec))
+        lock = OutputLock(out).acquire()  # a second run on this output stops here, before any write
+        try:
+            return self._run_locked(spec, settings, out, lock, progress, plot)
+        finally:
+            lock.release()
+
+    def _run_locked(self, spec, settings, out: Path, lock, progress, plot) -> RunResult:
+        from flexsim.build import build_system
+        from flexsim.results import ResultsStats, ResultsWriter
+        from flexsim.simulate import simulate
+
         system = build_system(spec)
-        writer = ResultsWriter(out, spec)
+        writer = ResultsWriter(out, spec, lock=lock, inputs=model_inputs(spec))
         try:
             stats = simulate(system, settings, _checking_initial(spec, writer.append), progress=progress)
         except SimulationError as exc:
@@ -183,6 +200,21 @@ class Model:
             message = str(exc)
             writer.close(status="failed", message=message, stats={"t_reached": t, "integrator": settings.integrator})
             stats = ResultsStats("failed", message, t_reached=t, integrator=settings.integrator)
+        except KeyboardInterrupt as exc:
+            cause = getattr(exc, "signal_name", "") or "SIGINT (KeyboardInterrupt)"
+            t = writer.t_last
+            when = f"at t = {t:.6g} s" if writer.samples else "before the first sample"
+            message = f"interrupted by {cause} {when}"
+            stats = getattr(exc, "stats", None)
+            fallback = {"t_reached": t if writer.samples else math.nan, "integrator": settings.integrator}
+            writer.close(fallback if stats is None else stats, status="interrupted", message=message)
+            if stats is None:
+                stats = ResultsStats("interrupted", message, t_reached=fallback["t_reached"],
+                                     integrator=settings.integrator)
+            else:
+                stats = dataclasses.replace(stats, status="interrupted", message=message)
+            result = RunResult("interrupted", message, float(stats.t_reached), stats, out)
+            raise RunInterrupted(result, cause) from None
         except BaseException as exc:
             writer.close(status="failed", message=f"stopped at t = {writer.t_last:.6g} s by "
                          f"{type(exc).__name__}: {exc}")
@@ -196,6 +228,50 @@ class Model:
 
             plot_path = plot_signals(out)
         return RunResult(stats.status, stats.message, float(stats.t_reached), stats, out, plot_path)
+
+
+class StopSignal(KeyboardInterrupt):
+    """Raised by a signal handler (``flexsim run`` installs one for SIGINT and SIGTERM) so
+    that a run ends as on Ctrl-C: results kept, ``status = "interrupted"``.
+
+    Parameters
+    ----------
+    signum
+        The signal number.
+    """
+
+    def __init__(self, signum: int):
+        import signal
+
+        self.signum = int(signum)
+        self.signal_name = signal.Signals(signum).name
+        super().__init__(self.signal_name)
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """A run stopped by SIGINT/SIGTERM after its results were written.
+
+    A :class:`KeyboardInterrupt`, so a script or a study stops as on Ctrl-C; it carries
+    the :class:`RunResult` (``status = "interrupted"``, the time reached, the file).
+    """
+
+    def __init__(self, result: RunResult, cause: str):
+        self.result = result
+        self.signal_name = cause
+        super().__init__(result.message)
+
+
+def model_inputs(spec: ModelSpec) -> dict[Path, str]:
+    """The files a run of ``spec`` reads (``path -> role``), which no output may overwrite."""
+    inputs: dict[Path, str] = {Path(spec.path): "the model file"}
+    for name, body in spec.bodies.items():
+        sid_path = getattr(body, "sid_path", None)
+        if sid_path is not None and str(sid_path) not in ("", "."):
+            inputs[Path(sid_path)] = f"the SID file of body {name!r}"
+        for mesh in (getattr(body, "mesh", None), getattr(getattr(body, "shape", None), "mesh", None)):
+            if mesh is not None:
+                inputs[Path(mesh)] = f"the mesh file of body {name!r}"
+    return inputs
 
 
 #: Largest difference between a joint's ``initial`` value and the assembled one, relative to

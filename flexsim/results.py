@@ -18,17 +18,24 @@ Layout (``docs/results-format.md``)::
 
 The writer appends one record per output time (a dict ``results path -> array``
 from the simulator), buffers them and writes every ``flush_every`` samples into
-resizable datasets, so a run that dies keeps what it wrote. It writes to
-``<name>.part`` and renames to ``<name>`` at :meth:`ResultsWriter.close`, which
-is called also when the run failed (``status = "failed"``).
+resizable datasets, so a run that dies keeps what it wrote. It holds the output's
+lock (:class:`OutputLock`, ``<name>.lock``) so that a second run on the same file is
+refused before it touches anything, writes to a temporary file of its own
+(``<name>.<random>.part``) and renames it to ``<name>`` at :meth:`ResultsWriter.close`,
+which is called also when the run failed (``status = "failed"``) or was interrupted
+(``status = "interrupted"``). SIGINT/SIGTERM arriving while the file is being written
+are held until the write is complete, so an interrupted run's file is always readable.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime
 import logging
 import os
+import signal
+import threading
 from time import monotonic
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,17 +60,70 @@ BODY_UNITS = {"position": "m", "rotation": "-", "velocity": "m/s", "angular_velo
               "q": "-", "qd": "1/s"}
 
 
+#: HDF5 files start with these eight bytes (no user block in files flexsim writes).
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+RESULTS_WHAT = "results file (.h5)"
+
+
 def part_path(path: str | os.PathLike) -> Path:
-    """The temporary name ``<name>.part`` a results file is written under."""
+    """``<name>.part``: the temporary name of format 1.0 writers (before unique names).
+
+    Today's writer uses a unique ``<name>.<random>.part`` (:attr:`ResultsWriter.part`);
+    :func:`part_files` finds those a killed run left behind.
+    """
     path = Path(path)
     return path.with_name(path.name + ".part")
 
 
-def check_output_path(path: str | os.PathLike, what: str) -> Path:
-    """``path`` as a Path if a file can be written there, else a :class:`ResultsError`.
+def part_files(path: str | os.PathLike) -> list[Path]:
+    """Temporary files of runs on ``path`` (running, or killed before their end)."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    return sorted(p for p in directory.glob(f"{glob_escape(path.name)}.*.part") if p.is_file())
 
-    Checked before any work so that a run or a plot does not fail at its very end
-    (a directory given as the file, a directory that does not exist or is read-only).
+
+def glob_escape(name: str) -> str:
+    import glob
+
+    return glob.escape(name)
+
+
+def lock_path(path: str | os.PathLike) -> Path:
+    """``<name>.lock``: the lock file of a results file being written."""
+    path = Path(path)
+    return path.with_name(path.name + ".lock")
+
+
+def results_file_problem(path: Path) -> str | None:
+    """Why the existing ``path`` is not a flexsim results file (None if it is one)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(len(HDF5_SIGNATURE))
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror})"
+    if head != HDF5_SIGNATURE:
+        return "is not an HDF5 file"
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            if "flexsim_version" in f.attrs and "time" in f:
+                return None
+            if "format" in f.attrs or "refmod" in f:
+                return "is a SID file"
+    except OSError:
+        return "is a damaged HDF5 file"
+    return "is an HDF5 file not written by flexsim"
+
+
+def check_output_path(path: str | os.PathLike, what: str, **rule) -> Path:
+    """``path`` as a Path if the output may be written there, else a :class:`ResultsError`.
+
+    Checked before any work so that a run or a plot does not fail at its very end (a
+    directory given as the file, a directory that does not exist or is read-only) and
+    never overwrites one of its inputs. ``rule`` is passed on to the one output-path
+    check of both tools, :func:`fembs_py.sid.io.check_output_path` (``inputs``,
+    ``suffixes``, ``signature``, ``existing``, ``directory``, ``make_parents``).
 
     Parameters
     ----------
@@ -75,9 +135,154 @@ def check_output_path(path: str | os.PathLike, what: str) -> Path:
     from fembs_py.sid.io import check_output_path as check_writable  # the one check for both tools
 
     try:
-        return check_writable(path, what)
+        return check_writable(path, what, **rule)
     except OSError as exc:
         raise ResultsError(str(exc)) from None
+
+
+def check_results_output(path: str | os.PathLike, inputs=()) -> Path:
+    """The rule for a results file: ends in ``.h5``, is no input, and an existing file
+    there is a flexsim results file (a SID or any other file is never overwritten)."""
+    return check_output_path(path, RESULTS_WHAT, inputs=inputs, suffixes=(".h5",),
+                             existing=results_file_problem)
+
+
+@contextlib.contextmanager
+def held_interrupts():
+    """Hold SIGINT and SIGTERM while a file is being written; deliver them afterwards.
+
+    In the main thread only (elsewhere signals cannot arrive in Python code). A signal
+    received inside is passed to the handler that was in place, once, on exit.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+    saved = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        saved[signum] = signal.signal(signum, lambda s, frame: pending.append(s))
+    try:
+        yield
+    finally:
+        for signum, handler in saved.items():
+            signal.signal(signum, handler)
+        if pending:
+            handler = saved[pending[0]]
+            if callable(handler):
+                handler(pending[0], None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(pending[0])
+
+
+class OutputLock:
+    """Exclusive right of one process to write a results file: ``<name>.lock``.
+
+    The lock file holds the writer's pid, host, start time and temporary file; the lock
+    itself is an ``flock`` on it, which the kernel releases when the process ends in
+    any way (also SIGKILL), so a lock file left by a killed run is taken over, with a
+    warning naming that run's temporary file.
+
+    Parameters
+    ----------
+    path
+        The results file.
+    """
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        self.file = lock_path(self.path)
+        self._fd: int | None = None
+        #: Content of a lock file left by a run that did not end cleanly ("" if none).
+        self.previous = ""
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def acquire(self, part: Path | None = None) -> "OutputLock":
+        """Take the lock; a :class:`ResultsError` naming the holder if another run has it."""
+        import fcntl
+
+        for _ in range(100):  # retried only if the holder removed the file between open and lock
+            try:
+                fd = os.open(self.file, os.O_RDWR | os.O_CREAT, 0o666)
+            except OSError as exc:
+                raise ResultsError(f"{self.path}: cannot create the lock file {self.file.name} "
+                                   f"({exc.strerror})") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                holder = _lock_text(fd)
+                os.close(fd)
+                raise ResultsError(f"{self.path}: another run is writing this results file "
+                                   f"({_describe_holder(holder)}); wait for it to end, stop it, "
+                                   "or write elsewhere with -o") from None
+            try:
+                same = os.path.samestat(os.fstat(fd), os.stat(self.file))
+            except FileNotFoundError:
+                same = False
+            if not same:
+                os.close(fd)
+                continue
+            self._fd = fd
+            self.previous = _lock_text(fd)
+            if self.previous:
+                _warn_killed_run(self.path, self.previous)
+            self.note(part)
+            return self
+        raise ResultsError(f"{self.path}: cannot take the lock file {self.file.name} (it keeps changing)")
+
+    def note(self, part: Path | None) -> None:
+        """Record in the lock file who holds it and the temporary file it writes."""
+        if self._fd is None:
+            return
+        started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+        text = f"pid {os.getpid()}\nhost {os.uname().nodename}\nstarted {started}\npart {part or ''}\n"
+        os.ftruncate(self._fd, 0)
+        os.pwrite(self._fd, text.encode(), 0)
+
+    def release(self) -> None:
+        """Remove the lock file and release the lock (idempotent)."""
+        if self._fd is None:
+            return
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self.file)
+        os.close(self._fd)
+        self._fd = None
+
+    def __enter__(self) -> "OutputLock":
+        return self.acquire() if not self.held else self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def _lock_text(fd: int) -> str:
+    try:
+        return os.pread(fd, 4096, 0).decode(errors="replace")
+    except OSError:
+        return ""
+
+
+def _lock_fields(text: str) -> dict[str, str]:
+    return dict(line.split(" ", 1) for line in text.splitlines() if " " in line)
+
+
+def _describe_holder(text: str) -> str:
+    f = _lock_fields(text)
+    if "pid" not in f:
+        return "its lock file was just created"
+    where = f" on {f['host']}" if f.get("host") and f.get("host") != os.uname().nodename else ""
+    return f"pid {f['pid']}{where}, started {f.get('started', '?')}"
+
+
+def _warn_killed_run(path: Path, text: str) -> None:
+    f = _lock_fields(text)
+    part = Path(f["part"]) if f.get("part") else None
+    kept = (f"; its data up to the kill are in {part}" if part is not None and part.is_file()
+            else "")
+    log.warning("%s: an earlier run (pid %s, started %s) did not end cleanly (killed?)%s",
+                path, f.get("pid", "?"), f.get("started", "?"), kept)
 
 
 def _stats_dict(stats: Any) -> dict[str, Any]:
@@ -94,7 +299,8 @@ class ResultsWriter:
     Parameters
     ----------
     path
-        Final file name (``.h5``); data go to ``<path>.part`` until :meth:`close`.
+        Final file name (``.h5``); data go to this writer's own temporary file
+        :attr:`part` (``<name>.<random>.part`` beside it) until :meth:`close`.
     model
         The :class:`~flexsim.model.spec.ModelSpec` (for the provenance attributes
         and the requested signals), or None.
@@ -103,6 +309,17 @@ class ResultsWriter:
         :data:`FLUSH_SECONDS` of wall-clock time). Each write costs ~20 ms for a scene's
         ~40 datasets, so 100 took 18 % of the slider crank's run; a failing run writes its
         buffer when it closes, so the buffer size loses nothing.
+    lock
+        The output's :class:`OutputLock`, already held by the caller (who releases it);
+        default: the writer takes it here and releases it at :meth:`close`.
+    inputs
+        Files the run reads (``path -> role``), which the output must not be.
+
+    Raises
+    ------
+    ResultsError
+        Before creating anything: the output may not be written there
+        (:func:`check_results_output`), or another run holds its lock.
 
     Notes
     -----
@@ -110,58 +327,75 @@ class ResultsWriter:
     later records must have the same keys and shapes.
     """
 
-    def __init__(self, path: str | os.PathLike, model=None, *, flush_every: int = 1000):
+    def __init__(self, path: str | os.PathLike, model=None, *, flush_every: int = 1000,
+                 lock: OutputLock | None = None, inputs=()):
         import h5py
 
         self.path = Path(path)
-        self.part = part_path(self.path)
         self.flush_every = max(1, int(flush_every))
         self.signals = tuple(model.outputs.signals) if model is not None else ()
         self._own = self.signals  # signals this writer computes (fixed at the first record)
         self._units = _joint_units(model)
         self._shapes: dict[str, tuple[int, ...]] | None = None
-        self._buffer: dict[str, list] = {}
-        self._time: list[float] = []
+        self._rows: list[tuple[float, dict[str, np.ndarray]]] = []  # one append per sample: atomic
         self._written = 0
-        self._t_last = -np.inf
+        self._t_written = -np.inf
         self._closed = False
         self._flushed_at = monotonic()
-        check_output_path(self.path, "results file (.h5)")
+        check_results_output(self.path, inputs)
+        self._own_lock = lock is None
+        self.lock = OutputLock(self.path).acquire() if lock is None else lock
+        from fembs_py.sid.io import temp_path_beside
+
         try:
-            self._file = h5py.File(self.part, "w")
-        except OSError as exc:
-            raise ResultsError(f"{self.path}: cannot create the results file ({exc})") from None
-        root = self._file.attrs
-        root["model_path"] = "" if model is None else str(model.path)
-        root["model_toml"] = "" if model is None else model.text
-        root["format_version"] = FORMAT_VERSION
-        root["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-        root["flexsim_version"] = __version__
-        self._file.create_group("stats").attrs["status"] = "running"
-        self._file.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8", chunks=(1024,))
-        self._file["time"].attrs["unit"] = "s"
+            self.part = temp_path_beside(self.path, ".part", prefix=f"{self.path.name}.")
+            self.lock.note(self.part)
+            with held_interrupts():
+                self._file = h5py.File(self.part, "w")
+                root = self._file.attrs
+                root["model_path"] = "" if model is None else str(model.path)
+                root["model_toml"] = "" if model is None else model.text
+                root["format_version"] = FORMAT_VERSION
+                root["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+                root["flexsim_version"] = __version__
+                self._file.create_group("stats").attrs["status"] = "running"
+                self._file.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8", chunks=(1024,))
+                self._file["time"].attrs["unit"] = "s"
+                self._file.flush()
+        except BaseException as exc:
+            if getattr(self, "part", None) is not None:
+                with contextlib.suppress(OSError):
+                    self.part.unlink()
+            if self._own_lock:
+                self.lock.release()
+            if isinstance(exc, OSError):
+                raise ResultsError(f"{self.path}: cannot create the results file ({exc})") from None
+            raise
 
     # ------------------------------------------------------------------ writing
     @property
     def t_last(self) -> float:
         """Time [s] of the last appended sample (``-inf`` before the first)."""
-        return self._t_last
+        rows = self._rows
+        return rows[-1][0] if rows else self._t_written
 
     @property
     def samples(self) -> int:
         """Number of samples appended so far."""
-        return self._written + len(self._time)
+        return self._written + len(self._rows)
 
     def append(self, t: float, record: Mapping[str, Any]) -> None:
         """Append the sample at time ``t`` [s]; ``record`` maps results paths to arrays."""
         if self._closed:
             raise ResultsError(f"{self.path}: the writer is closed")
         t = float(t)
-        if not t > self._t_last:
-            raise ResultsError(f"{self.part}: sample time {t!r} s is not after the previous {self._t_last!r} s")
+        t_last = self.t_last
+        if not t > t_last:
+            raise ResultsError(f"{self.part}: sample time {t!r} s is not after the previous {t_last!r} s")
         values = {str(k).strip("/"): np.asarray(v, dtype=float) for k, v in record.items()}
         if self._shapes is None:
-            self._start(values)
+            with held_interrupts():
+                self._start(values)
         if set(values) != set(self._shapes):
             missing = sorted(set(self._shapes) - set(values))
             extra = sorted(set(values) - set(self._shapes))
@@ -171,13 +405,11 @@ class ResultsWriter:
             if value.shape != self._shapes[key]:
                 raise ResultsError(f"{self.part}: dataset /{key} at t = {t:.6g} s has shape {value.shape}, "
                                    f"expected {self._shapes[key]}")
-        for key, value in values.items():
-            self._buffer[key].append(value.copy())
+        row = {key: value.copy() for key, value in values.items()}
         for sig in self._own:
-            self._buffer[_signal_key(sig.text)].append(sig.value(values[sig.source]))
-        self._time.append(t)
-        self._t_last = t
-        if len(self._time) >= self.flush_every or monotonic() - self._flushed_at > FLUSH_SECONDS:
+            row[_signal_key(sig.text)] = np.asarray(sig.value(values[sig.source]), dtype=float)
+        self._rows.append((t, row))  # the sample is buffered as a whole or not at all
+        if len(self._rows) >= self.flush_every or monotonic() - self._flushed_at > FLUSH_SECONDS:
             self.flush()
 
     def _start(self, values: dict[str, np.ndarray]) -> None:
@@ -186,16 +418,17 @@ class ResultsWriter:
         Signals the record already carries (``signals/<text>``, computed by the
         simulator) are stored as they come; the others are computed here.
         """
-        self._own = tuple(s for s in self.signals if _signal_key(s.text) not in values)
-        for sig in self._own:
+        own = tuple(s for s in self.signals if _signal_key(s.text) not in values)
+        for sig in own:
             if sig.source not in values:
                 raise ResultsError(f"{self.part}: signal {sig.text!r} needs /{sig.source}, which the "
                                    "simulator does not record")
             if values[sig.source].size != sig.weights.size:
                 raise ResultsError(f"{self.part}: signal {sig.text!r} expects {sig.weights.size} entries "
                                    f"per sample in /{sig.source}, which has {values[sig.source].size}")
-        self._shapes = {k: v.shape for k, v in values.items()}
-        for key, shape in self._shapes.items():
+        self._own = own
+        shapes = {k: v.shape for k, v in values.items()}
+        for key, shape in shapes.items():
             self._create(key, shape)
             leaf = key.rsplit("/", 1)[-1]
             if key.startswith("bodies/") and leaf in BODY_UNITS:
@@ -203,7 +436,7 @@ class ResultsWriter:
             elif key in self._units:
                 self._file[key].attrs["unit"] = self._units[key]
         self._create_signals()
-        self._buffer = {k: [] for k in self._file_keys()}
+        self._shapes = shapes
 
     def _create_signals(self) -> None:
         """The ``/signals`` group: requested order, own datasets, units and labels on all."""
@@ -228,19 +461,25 @@ class ResultsWriter:
                                   chunks=(rows,) + shape)
 
     def flush(self) -> None:
-        """Write the buffered samples and flush the file to disk."""
-        n = len(self._time)
-        if self._closed or n == 0:
+        """Write the buffered samples and flush the file to disk.
+
+        SIGINT/SIGTERM are held meanwhile (:func:`held_interrupts`), so every dataset
+        has the same number of samples whenever the file is closed.
+        """
+        if self._closed or not self._rows:
             return
-        new = self._written + n
-        self._write("time", np.asarray(self._time), new)
-        for key in self._file_keys():
-            self._write(key, np.asarray(self._buffer[key], dtype=float), new)
-            self._buffer[key] = []
-        self._time = []
-        self._written = new
-        self._file.flush()
-        self._flushed_at = monotonic()
+        with held_interrupts():
+            rows = self._rows[:]
+            n = len(rows)
+            new = self._written + n
+            self._write("time", np.asarray([t for t, _ in rows]), new)
+            for key in self._file_keys():
+                self._write(key, np.asarray([r[key] for _, r in rows], dtype=float), new)
+            self._file.flush()
+            self._written = new
+            self._t_written = rows[-1][0]
+            del self._rows[:n]
+            self._flushed_at = monotonic()
 
     def _write(self, key: str, data: np.ndarray, new: int) -> None:
         ds = self._file[key]
@@ -253,7 +492,9 @@ class ResultsWriter:
             self._file.create_dataset(key, shape=(new,) + ds.shape[1:], dtype="f8").attrs.update(attrs)
 
     def close(self, stats: Any = None, *, status: str | None = None, message: str | None = None) -> Path:
-        """Write the rest, the run statistics, and rename ``.part`` to the final name.
+        """Write the rest, the run statistics, and rename :attr:`part` to the final name.
+
+        SIGINT/SIGTERM are held until the file is complete and renamed.
 
         Parameters
         ----------
@@ -270,38 +511,49 @@ class ResultsWriter:
         """
         if self._closed:
             return self.path
+        with held_interrupts():
+            return self._close(stats, status, message)
+
+    def _close(self, stats, status, message) -> Path:
         try:
-            self.flush()
-            if self._shapes is None:  # no sample at all: still list the requested signals
-                self._create_signals()
-            values = _stats_dict(stats)
-            if status is not None:
-                values["status"] = status
-            if message is not None:
-                values["message"] = message
-            values.setdefault("status", "failed")
-            values.setdefault("message", "")
-            values.setdefault("t_reached", self._t_last if self.samples else float("nan"))
-            attrs = self._file["stats"].attrs
-            for name in STATS_FIELDS:
-                value = values.get(name)
-                if name in _STR_STATS:
-                    attrs[name] = "" if value is None else str(value)
-                elif name in _INT_STATS:
-                    attrs[name] = -1 if value is None else int(value)
-                else:
-                    attrs[name] = float("nan") if value is None else float(value)
-            for name, value in values.items():  # further counters of the simulator, kept as they are
-                if name not in STATS_FIELDS:
-                    attrs[name] = ("\n" if name == "notes" else ", ").join(map(str, value)) if isinstance(value, (tuple, list)) else value
+            try:
+                self.flush()
+                if self._shapes is None:  # no sample at all: still list the requested signals
+                    self._create_signals()
+                values = _stats_dict(stats)
+                if status is not None:
+                    values["status"] = status
+                if message is not None:
+                    values["message"] = message
+                values.setdefault("status", "failed")
+                values.setdefault("message", "")
+                values.setdefault("t_reached", self.t_last if self.samples else float("nan"))
+                attrs = self._file["stats"].attrs
+                for name in STATS_FIELDS:
+                    value = values.get(name)
+                    if name in _STR_STATS:
+                        attrs[name] = "" if value is None else str(value)
+                    elif name in _INT_STATS:
+                        attrs[name] = -1 if value is None else int(value)
+                    else:
+                        attrs[name] = float("nan") if value is None else float(value)
+                for name, value in values.items():  # further counters of the simulator, kept as they are
+                    if name not in STATS_FIELDS:
+                        attrs[name] = ("\n" if name == "notes" else ", ").join(map(str, value)) \
+                            if isinstance(value, (tuple, list)) else value
+            finally:
+                self._closed = True
+                self._file.close()
+            from fembs_py.sid.io import publish
+
+            try:
+                publish(self.part, self.path)
+            except OSError as exc:
+                raise ResultsError(f"{self.path}: cannot write the results file ({exc.strerror}); "
+                                   f"the data are kept in {self.part}") from None
         finally:
-            self._closed = True
-            self._file.close()
-        try:
-            os.replace(self.part, self.path)
-        except OSError as exc:
-            raise ResultsError(f"{self.path}: cannot write the results file ({exc.strerror}); "
-                               f"the data are kept in {self.part}") from None
+            if self._own_lock:
+                self.lock.release()
         log.info("results written to %s (%d samples)", self.path, self.samples)
         return self.path
 
@@ -311,8 +563,10 @@ class ResultsWriter:
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc is None:
             self.close()
+        elif isinstance(exc, KeyboardInterrupt):
+            self.close(status="interrupted", message=f"interrupted at t = {self.t_last:.6g} s")
         else:
-            self.close(status="failed", message=f"stopped at t = {self._t_last:.6g} s by {exc_type.__name__}: {exc}")
+            self.close(status="failed", message=f"stopped at t = {self.t_last:.6g} s by {exc_type.__name__}: {exc}")
 
 
 def _signal_key(text: str) -> str:
@@ -452,7 +706,10 @@ def read_results(path: str | os.PathLike) -> Results:
 
     path = Path(path)
     if not path.is_file():
-        hint = f" (a run in progress writes {part_path(path).name})" if part_path(path).is_file() else ""
+        hint = ""
+        if lock_path(path).is_file() or part_files(path):
+            hint = " (a run in progress or a killed one writes a temporary file beside it: " + \
+                ", ".join(p.name for p in part_files(path) or [part_path(path)]) + ")"
         raise ResultsError(f"{path}: no such results file{hint}")
     try:
         f = h5py.File(path, "r")

@@ -8,7 +8,8 @@ a dict keyed by results paths (``"bodies/<name>/position"``, ``"joints/<j>/posit
 ``"forces/<f>/value"``, ``"signals/<text>"``, see ``/work/contracts.md`` section 4) at
 t = 0 and at every output step. A failing run never raises: it returns a RunStats with
 ``status = "failed"``, the time reached and the reason; everything recorded before
-stays recorded.
+stays recorded. An interrupt (:class:`KeyboardInterrupt`) is re-raised with the
+statistics so far (``status = "interrupted"``) attached as its ``stats`` attribute.
 """
 
 from __future__ import annotations
@@ -37,7 +38,8 @@ class RunStats:
     Attributes
     ----------
     status
-        ``"ok"`` or ``"failed"``.
+        ``"ok"``, ``"failed"`` or (attached as ``stats`` to the re-raised
+        :class:`KeyboardInterrupt` of an interrupted run) ``"interrupted"``.
     message
         Why it failed (with the time), or a one-line summary.
     t_reached
@@ -314,11 +316,20 @@ def simulate(system, settings, on_output=None, progress=None) -> RunStats:
         log.info("run failed: %s", message)  # returned in the stats: the caller reports it
     except (FloatingPointError, np.linalg.LinAlgError) as exc:
         status, message = "failed", f"at t = {state['t']:.6g} s: numerical failure ({exc})"
+    except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM turned into it by the command line
+        # re-raised (a study or a script must stop too), with the statistics so far attached
+        exc.stats = _stats(integ, monitor, dropped, name, cpu0, "interrupted",
+                           f"interrupted at t = {state['t']:.6g} s", state["t"])
+        raise
     finally:
         system.monitor_bodies = ()
+    return _stats(integ, monitor, dropped, name, cpu0, status, message, state["t"])
+
+
+def _stats(integ, monitor, dropped, name, cpu0, status, message, t) -> RunStats:
     cnt = integ.counters if integ is not None else None
     kw = {} if cnt is None else dataclasses.asdict(cnt)  # Counters' fields are RunStats' counters
-    return RunStats(status=status, message=message, t_reached=float(state["t"]),
+    return RunStats(status=status, message=message, t_reached=float(t),
                     cpu_time=time.process_time() - cpu0, integrator=name,
                     dropped_constraints=dropped,
                     notes=tuple(monitor.notes) if monitor is not None else (), **kw)

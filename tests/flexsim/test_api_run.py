@@ -11,7 +11,7 @@ from run_helpers import OMEGA, FakeMechanics, measured_period, pendulum_model, p
 import flexsim
 from flexsim.api import default_results_path
 from flexsim.errors import FlexsimError, ModelFileError, SimulationError
-from flexsim.results import part_path
+from flexsim.results import part_files
 
 
 @pytest.fixture
@@ -38,7 +38,7 @@ def test_run_writes_results_and_plot(fake, tmp_path):
     assert result.ok and result.status == "ok" and result.t_reached == pytest.approx(0.1)
     assert result.results_path == tmp_path / "pendulum.results.h5" and result.results_path.is_file()
     assert result.plot_path == tmp_path / "pendulum.results.png" and result.plot_path.is_file()
-    assert not part_path(result.results_path).exists()
+    assert not part_files(result.results_path)
     res = flexsim.read_results(result.results_path)
     np.testing.assert_allclose(res.time, np.arange(51) * 2e-3, atol=1e-15)
     np.testing.assert_allclose(res.signal("joints.pin.position"), OMEGA * res.time, rtol=1e-15)
@@ -89,7 +89,7 @@ def test_failed_run_keeps_results_until_failure(fake, tmp_path):
     assert res.stats.status == "failed" and res.stats.message == result.message
     assert res.time[-1] == pytest.approx(0.05) and len(res.time) == 26  # samples 0 .. 0.05 s kept
     assert result.plot_path is not None and result.plot_path.is_file()  # the plot shows the data up to t
-    assert not part_path(result.results_path).exists()
+    assert not part_files(result.results_path)
 
 
 def test_simulation_error_raised_becomes_failed_result(fake, tmp_path):
@@ -104,10 +104,10 @@ def test_simulation_error_raised_becomes_failed_result(fake, tmp_path):
 def test_unexpected_error_is_raised_and_file_closed(fake, tmp_path):
     fake.fail_at, fake.raise_error = 0.01, KeyboardInterrupt()
     model = flexsim.load(pendulum_model(tmp_path, t_end=0.1))
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(KeyboardInterrupt, match=r"interrupted by SIGINT \(KeyboardInterrupt\) at t = 0.01 s"):
         model.run()
     res = flexsim.read_results(default_results_path(model.path))
-    assert res.stats.status == "failed" and "KeyboardInterrupt" in res.stats.message and len(res.time) == 6
+    assert res.stats.status == "interrupted" and "at t = 0.01 s" in res.stats.message and len(res.time) == 6
 
 
 def test_load_error_names_file(tmp_path):

@@ -11,7 +11,7 @@ import pytest
 
 from flexsim.errors import ResultsError
 from flexsim.model import load_model
-from flexsim.results import FORMAT_VERSION, ResultsWriter, part_path, read_results
+from flexsim.results import FORMAT_VERSION, ResultsWriter, lock_path, part_files, read_results
 
 MODEL = textwrap.dedent("""\
     [simulation]
@@ -68,7 +68,8 @@ def write(model, path, times, flush_every=7, **close):
     w = ResultsWriter(path, model, flush_every=flush_every)
     for t in times:
         w.append(t, record(t))
-    assert part_path(path).is_file() and not path.exists()  # written under the temporary name
+    assert part_files(path) == [w.part] and not path.exists()  # written under its own temporary name
+    assert lock_path(path).is_file()  # and holds the output's lock meanwhile
     w.close(close or {"status": "ok", "message": "", "t_reached": times[-1], "steps": 123,
                       "rejected_steps": 4, "newton_iterations": 456, "jacobian_evaluations": 7,
                       "max_position_drift": 1e-12, "max_velocity_drift": 2e-10, "cpu_time": 0.5,
@@ -80,7 +81,7 @@ def test_round_trip(model, tmp_path):
     path = tmp_path / "r.h5"
     times = np.arange(23) * 0.01  # 23 samples, flushes at 7, 14, 21 and at close
     write(model, path, times)
-    assert path.is_file() and not part_path(path).exists()
+    assert path.is_file() and not part_files(path) and not lock_path(path).exists()
     r = read_results(path)
     np.testing.assert_array_equal(r.time, times)
     bob = r.body("bob")
@@ -112,7 +113,7 @@ def test_failed_run_keeps_data_up_to_t(model, tmp_path):
     times = np.arange(25) * 0.01
     write(model, path, times, flush_every=10, status="failed",
           message="at t = 0.245 s: Newton iteration diverged", t_reached=0.245)
-    assert path.is_file() and not part_path(path).exists()
+    assert path.is_file() and not part_files(path) and not lock_path(path).exists()
     r = read_results(path)
     assert r.stats.status == "failed" and "Newton iteration diverged" in r.stats.message
     assert r.stats.t_reached == 0.245 and r.stats.steps == -1  # not reported: -1
@@ -130,7 +131,7 @@ def test_exception_inside_writer_context_closes_as_failed(model, tmp_path):
     r = read_results(path)
     assert r.stats.status == "failed" and "t = 0.3 s" in r.stats.message and "solver blew up" in r.stats.message
     assert len(r.time) == 4 and r.stats.t_reached == 0.3
-    assert not part_path(path).exists()
+    assert not part_files(path) and not lock_path(path).exists()
 
 
 def test_no_sample_at_all(model, tmp_path):
@@ -149,7 +150,7 @@ def test_data_reach_the_disk_at_each_flush(model, tmp_path):
     # 10 samples flushed, 2 buffered. A copy of the file as it is on disk now (what a killed
     # process would leave behind) is a readable results file with the flushed samples.
     crash = tmp_path / "crash.h5"
-    shutil.copyfile(part_path(path), crash)
+    shutil.copyfile(w.part, crash)
     r = read_results(crash)
     assert r.time.shape == (10,) and r.stats.status == "running"
     np.testing.assert_array_equal(r.signal("joints.pin.position"), np.arange(10) * 0.1)
