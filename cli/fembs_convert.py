@@ -15,9 +15,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fembs_py.sid.io import format_of, read_sid, write_sid
+    from fembs_py.sid.io import check_sid_output, read_sid, write_sid
 
-    format_of(args.output)  # reject an unknown output suffix before reading
+    # an unknown output suffix, the input itself or a file of another kind: refused before reading
+    check_sid_output(args.output, {args.input: "the input SID file"})
     sid = read_sid(args.input, gr_layout=args.gr_layout)
     write_sid(args.output, sid, gr_layout=args.out_gr_layout)
     print(f"wrote {args.output} ({sid.nq} modes, {len(sid.nodes)} nodes)")

@@ -28,8 +28,8 @@ def run(args) -> int:
     out = Path(args.output or f"{args.name}.msh")
     if out.suffix.lower() != ".msh":
         raise FembsError(f"-o {str(out)!r}: fembs mesh writes gmsh .msh files; expected a name ending in .msh")
-    if out.is_dir():
-        check_output_path(out)  # raises the 'is a directory' error naming the path
+    # an existing file there must be a gmsh mesh (ASCII or binary .msh start with $MeshFormat)
+    check_output_path(out, "gmsh mesh (.msh)", signature=b"$MeshFormat", make_parents=True)
     if args.size is not None and not (math.isfinite(args.size) and args.size > 0):
         raise FembsError(f"--size must be a positive element size in m, got {args.size}")
     kw = {"order": args.order, "msh_version": args.msh_version}

@@ -46,7 +46,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _output(args) -> str:
     """The SID file name, checked before any work (suffix, directory) so a run never fails at its end."""
     from fembs_py.reduction.pipeline import default_output
-    from fembs_py.sid.io import check_output_path, format_of
+    from fembs_py.sid.io import check_sid_output, format_of
 
     if args.output is None:
         out = str(default_output(args.mesh, args.format or "h5"))
@@ -55,7 +55,7 @@ def _output(args) -> str:
         fmt = format_of(out).name
         if args.format is not None and args.format != fmt:
             raise FembsError(f"--format {args.format} does not match the output name {args.output!r}")
-    check_output_path(out)
+    check_sid_output(out, {args.mesh: "the mesh file"})
     return out
 
 

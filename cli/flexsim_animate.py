@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -56,10 +58,74 @@ def check_arguments(args: argparse.Namespace) -> None:
             raise FlexsimError(f"{option}: expected {want}, got {value!r}")
 
 
+#: Names an OBJ sequence directory holds (``flexsim.animation.export_obj``).
+OBJ_ENTRIES = ("frame_*.obj", "scene.mtl", "times.csv")
+
+
+def _model_inputs(results: Path, model: str | None) -> dict:
+    """The model file named by the results (or ``--model``) and the files it reads."""
+    import h5py
+
+    import flexsim
+    from flexsim.api import model_inputs
+
+    path = Path(model) if model else None
+    if path is None:
+        try:
+            with h5py.File(results, "r") as f:
+                stored = f.attrs.get("model_path", "")
+        except OSError:
+            return {}  # not a results file: animate says so
+        stored = stored.decode() if isinstance(stored, bytes) else str(stored)
+        if not stored:
+            return {}
+        path = Path(stored) if Path(stored).is_absolute() else results.parent / stored
+    if not path.is_file():
+        return {}
+    from fembs_py.sid.errors import SIDError
+    from flexsim.errors import FlexsimError
+
+    try:
+        return model_inputs(flexsim.load(path).spec)
+    except (FlexsimError, SIDError, OSError):  # a broken model is reported by animate itself
+        return {path: "the model file"}
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Every file or directory ``animate`` would write obeys the output rule: none is an
+    input of the command (the results, the model, its SID and mesh files), none replaces
+    a file or directory of another kind (``fembs_py.sid.io.check_output_path``)."""
+    from flexsim.animation.animate import default_output, preview_path
+    from flexsim.results import PNG_SIGNATURE, check_output_path
+
+    results = Path(args.results)
+    out = Path(os.path.abspath(args.output)) if args.output else default_output(results, args.fmt)
+    if args.output:
+        args.output = str(out)  # '-o .' names the directory, not an empty file name
+    outputs = []
+    if args.fmt == "glb":
+        outputs.append((out, "glTF animation (.glb)", dict(suffixes=(".glb",), signature=b"glTF")))
+    elif args.fmt == "pvd":
+        outputs.append((out, "ParaView collection (.pvd)", dict(suffixes=(".pvd",), signature=b"<?xml")))
+        outputs.append((out.with_name(out.stem + "_vtu"), "VTU directory of a ParaView collection",
+                        dict(directory=True, entries=("*.vtu",))))
+    else:
+        outputs.append((out, "OBJ sequence directory", dict(directory=True, entries=OBJ_ENTRIES)))
+    outputs.append((preview_path(out), "preview (.png)", dict(suffixes=(".png",), signature=PNG_SIGNATURE)))
+    inputs = {results: "the results file"}
+    if args.model:
+        inputs[Path(args.model)] = "the model file"
+    if any(path.exists() for path, _, _ in outputs):  # only an existing path can be an input
+        inputs = {**_model_inputs(results, args.model), **inputs}
+    for path, what, rule in outputs:
+        check_output_path(path, what, inputs=inputs, make_parents=True, **rule)
+
+
 def run(args: argparse.Namespace) -> int:
     from flexsim.animation.animate import animate
 
     check_arguments(args)
+    check_outputs(args)
 
     res = animate(args.results, fmt=args.fmt, output=args.output, scale=args.scale,
                   placement=args.placement, frames=args.frames, fps=args.fps, model_path=args.model,

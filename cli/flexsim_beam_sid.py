@@ -14,8 +14,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "default <NAME>.sid.h5 beside the model")
 
 
+def _inputs(path: Path, bodies) -> dict:
+    """The model file and the SID and mesh files its bodies name (relative to the model)."""
+    inputs = {path: "the model file"}
+    for name, table in (bodies.items() if isinstance(bodies, dict) else ()):
+        for key in ("sid", "mesh"):
+            value = table.get(key) if isinstance(table, dict) else None
+            if isinstance(value, str) and value:
+                inputs[path.parent / value] = f"the {key.upper() if key == 'sid' else key} file of body {name!r}"
+    return inputs
+
+
 def run(args: argparse.Namespace) -> int:
-    from fembs_py.sid.io import write_sid
+    from fembs_py.sid.io import check_sid_output, write_sid
     from flexsim.beam.parse import parse_beam_body
     from flexsim.errors import ModelFileError
 
@@ -41,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
         raise ModelFileError(f"expected true or false, got {default_so!r}", path, "simulation.second_order")
     body = parse_beam_body(table, path=path, key=key, second_order=default_so)
     out = Path(args.output) if args.output else path.parent / f"{args.name}.sid.h5"
+    check_sid_output(out, _inputs(path, bodies))
     write_sid(out, body.sid)
     freqs = ", ".join(f"{m.label} {f:.6g} Hz" for m, f in zip(body.modes, body.sid.validation["frequency_hz"]))
     print(f"{out}: beam {args.name!r}, mass {body.sid.mass:.6g} kg, {body.sid.nq} modes ({freqs}), "

@@ -151,9 +151,12 @@ def check_arguments(args) -> None:
         _check_methods(args.integrators)
     if getattr(args, "reference", None):
         _check_methods([args.reference], "--reference")
-    out = Path(args.output) if args.output else None
-    if out is not None and out.exists() and not out.is_dir():
-        raise FlexsimError(f"-o {out}: expected an output directory, got an existing file")
+    if args.output:
+        from flexsim.results import check_output_path
+
+        # files are written into the directory (never replacing it): only a file there is refused
+        check_output_path(args.output, "study output directory", inputs={args.model: "the model file"},
+                          directory=True, replace=False, make_parents=True)
     if getattr(args, "signals", None):
         _check_signals(args)
 

@@ -180,6 +180,11 @@ class Model:
         spec = dataclasses.replace(self.spec, simulation=settings)
         out = Path(output) if output is not None else default_results_path(spec.path)
         check_results_output(out, model_inputs(spec))
+        want_plot = spec.outputs.plot if plot is None else plot
+        if want_plot and spec.outputs.signals:  # checked now, not after the run
+            from flexsim.plot import check_plot_output, default_plot_path
+
+            check_plot_output(default_plot_path(out), {**model_inputs(spec), out: "the results file"})
         lock = OutputLock(out).acquire()  # a second run on this output stops here, before any write
         try:
             return self._run_locked(spec, settings, out, lock, progress, plot)

@@ -13,7 +13,12 @@ from typing import Sequence
 import numpy as np
 
 from flexsim.errors import ResultsError
-from flexsim.results import Results, check_output_path, read_results
+from flexsim.results import PNG_SIGNATURE, Results, check_output_path, read_results
+
+
+def check_plot_output(path: str | os.PathLike, inputs=()) -> Path:
+    """The output rule for a PNG: ends in ``.png``, is no input, an existing file there is a PNG."""
+    return check_output_path(path, "plot (.png)", inputs=inputs, suffixes=(".png",), signature=PNG_SIGNATURE)
 
 
 def default_plot_path(results_path: str | os.PathLike) -> Path:
@@ -80,7 +85,8 @@ def plot_signals(results: Results | str | os.PathLike, output: str | os.PathLike
         raise ResultsError(f"{results.path}: no signals to plot (request them in [outputs].signals "
                            "or name datasets explicitly)")
     series = [_series(results, n) for n in names]
-    output = check_output_path(output if output is not None else default_plot_path(results.path), "plot (.png)")
+    output = check_plot_output(output if output is not None else default_plot_path(results.path),
+                               {results.path: "the results file"})
 
     fig = Figure(figsize=(8.0, 1.9 * len(series) + 0.8), layout="constrained")
     FigureCanvasAgg(fig)

@@ -43,6 +43,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from fembs_py.sid.io import HDF5_SIGNATURE
 from flexsim import __version__
 from flexsim.errors import ResultsError
 
@@ -60,8 +61,8 @@ BODY_UNITS = {"position": "m", "rotation": "-", "velocity": "m/s", "angular_velo
               "q": "-", "qd": "1/s"}
 
 
-#: HDF5 files start with these eight bytes (no user block in files flexsim writes).
-HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+#: PNG files start with these eight bytes.
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 RESULTS_WHAT = "results file (.h5)"
 
 
@@ -306,7 +307,7 @@ class ResultsWriter:
         and the requested signals), or None.
     flush_every
         Samples buffered in memory between writes to disk (and at most
-        :data:`FLUSH_SECONDS` of wall-clock time). Each write costs ~20 ms for a scene's
+        :data:`FLUSH_SECONDS` of wall-clock time; the first sample is written at once). Each write costs ~20 ms for a scene's
         ~40 datasets, so 100 took 18 % of the slider crank's run; a failing run writes its
         buffer when it closes, so the buffer size loses nothing.
     lock
@@ -409,7 +410,9 @@ class ResultsWriter:
         for sig in self._own:
             row[_signal_key(sig.text)] = np.asarray(sig.value(values[sig.source]), dtype=float)
         self._rows.append((t, row))  # the sample is buffered as a whole or not at all
-        if len(self._rows) >= self.flush_every or monotonic() - self._flushed_at > FLUSH_SECONDS:
+        # the first sample goes to disk at once: a killed run's temporary file has the initial state
+        if (len(self._rows) >= self.flush_every or self._written == 0
+                or monotonic() - self._flushed_at > FLUSH_SECONDS):
             self.flush()
 
     def _start(self, values: dict[str, np.ndarray]) -> None:

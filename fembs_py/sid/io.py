@@ -13,6 +13,7 @@ imports h5py.
 from __future__ import annotations
 
 import contextlib
+import fnmatch
 import importlib
 import os
 import tempfile
@@ -155,19 +156,21 @@ def check_output_path(path: str | os.PathLike, what: str = "file", *,
                       inputs: Mapping[str | os.PathLike, str] | Iterable[str | os.PathLike] = (),
                       suffixes: Sequence[str] = (), signature: bytes | None = None,
                       existing: Callable[[Path], str | None] | None = None,
-                      directory: bool = False, make_parents: bool = False) -> Path:
+                      directory: bool = False, entries: Sequence[str] | None = None,
+                      replace: bool = True, make_parents: bool = False) -> Path:
     """Raise a clear :class:`OSError` naming ``path`` if the output cannot or must not go there.
 
     The one output-path rule of both tools (fembs and flexsim, every command that writes),
     cheap enough to run before any long computation, so that a command never fails at its
     end and never destroys what it reads:
 
-    - ``path`` must not be one of ``inputs`` (nor, for a ``directory`` output, a directory
-      that holds one of them, since the whole directory is replaced);
+    - ``path`` must not be one of ``inputs`` (nor, for a ``directory`` output that is
+      replaced as a whole, a directory that holds one of them);
     - its name must end in one of ``suffixes`` (case-insensitive), if given;
     - an existing ``path`` must be of the output's kind: a directory for a ``directory``
-      output, else a file starting with ``signature`` (magic bytes) and for which
-      ``existing(path)`` returns None (else the reason, e.g. "is a SID file");
+      output (holding only names that match ``entries``, if given), else a file starting
+      with ``signature`` (magic bytes) and for which ``existing(path)`` returns None
+      (else the reason, e.g. "is a SID file");
     - the directory it goes in must exist (or, with ``make_parents``, be creatable: its
       first existing ancestor is a directory), be a directory, and be writable.
 
@@ -183,7 +186,12 @@ def check_output_path(path: str | os.PathLike, what: str = "file", *,
     suffixes, signature, existing
         The output's kind, see above.
     directory
-        The output is a directory (replaced as a whole when it exists).
+        The output is a directory.
+    entries
+        Glob patterns of the names a directory output holds; an existing directory with
+        other entries is of another kind.
+    replace
+        The directory output is replaced as a whole (else files are written into it).
     make_parents
         The writer creates missing parent directories.
 
@@ -201,13 +209,21 @@ def check_output_path(path: str | os.PathLike, what: str = "file", *,
         if target.exists() and _same_file(target, item):
             raise UnsafeOutputError(f"{target}: refusing to write the {what} over {role} ({item}); "
                                     "choose another output name")
-        if directory and target.is_dir() and item.exists() and _inside(item, target):
+        if directory and replace and target.is_dir() and item.exists() and _inside(item, target):
             raise UnsafeOutputError(f"{target}: refusing to replace this directory by the {what}: it "
                                     f"holds {role} ({item}); choose another output directory")
     if directory:
         if target.exists() and not target.is_dir():
             raise UnsafeOutputError(f"{target}: exists and is a file; expected the name of a directory "
                                     f"for the {what} (refusing to replace the file)")
+        if entries is not None and target.is_dir():
+            foreign = sorted(p.name for p in target.iterdir()
+                             if not any(fnmatch.fnmatch(p.name, pattern) for pattern in entries))
+            if foreign:
+                raise UnsafeOutputError(f"{target}: exists and holds files this command does not write "
+                                        f"({', '.join(foreign[:3])}{', ...' if len(foreign) > 3 else ''}); "
+                                        f"refusing to replace it by the {what} (choose another output "
+                                        "directory)")
     elif target.is_dir():
         raise IsADirectoryError(f"{target}: is a directory; expected the name of a {what} to write")
     if suffixes and not target.name.lower().endswith(tuple(s.lower() for s in suffixes)):
@@ -238,6 +254,42 @@ def check_output_path(path: str | os.PathLike, what: str = "file", *,
         raise PermissionError(f"{target}: cannot write the {what}: the directory {str(probe)!r} "
                               "is not writable")
     return target
+
+
+#: HDF5 files start with these eight bytes (no user block in the files these tools write).
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def _not_a_sid(path: Path) -> str | None:
+    if format_of(path).name != "h5":
+        return None
+    with open(path, "rb") as fh:
+        if fh.read(len(HDF5_SIGNATURE)) != HDF5_SIGNATURE:
+            return "is not an HDF5 file"
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            if "flexsim_version" in f.attrs:
+                return "is a flexsim results file"
+    except OSError:
+        return "is a damaged HDF5 file"
+    return None
+
+
+def check_sid_output(path: str | os.PathLike, inputs: Mapping[str | os.PathLike, str] | Iterable = ()) -> Path:
+    """The output rule (:func:`check_output_path`) for a SID file to write: a known SID
+    suffix, not an input, and an existing ``.h5`` there is HDF5 and no results file.
+
+    Raises
+    ------
+    SIDFormatError
+        Unknown suffix.
+    OSError
+        See :func:`check_output_path`.
+    """
+    format_of(path)  # the suffix selects the format: an unknown one is refused first
+    return check_output_path(path, "SID file", inputs=inputs, existing=_not_a_sid)
 
 
 def temp_path_beside(path: str | os.PathLike, suffix: str = ".tmp", *, prefix: str | None = None) -> Path:

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import logging
+import os
 import shutil
+import signal
 import textwrap
 
 import h5py
@@ -11,7 +14,8 @@ import pytest
 
 from flexsim.errors import ResultsError
 from flexsim.model import load_model
-from flexsim.results import FORMAT_VERSION, ResultsWriter, lock_path, part_files, read_results
+from flexsim.results import (FORMAT_VERSION, OutputLock, ResultsWriter, lock_path, part_files,
+                             read_results)
 
 MODEL = textwrap.dedent("""\
     [simulation]
@@ -147,13 +151,14 @@ def test_data_reach_the_disk_at_each_flush(model, tmp_path):
     w = ResultsWriter(path, model, flush_every=5)
     for t in np.arange(12) * 0.1:
         w.append(t, record(t))
-    # 10 samples flushed, 2 buffered. A copy of the file as it is on disk now (what a killed
-    # process would leave behind) is a readable results file with the flushed samples.
+    # 11 samples flushed (the first at once, then 5 + 5), 1 buffered. A copy of the file as it
+    # is on disk now (what a killed process would leave behind) is a readable results file
+    # with the flushed samples.
     crash = tmp_path / "crash.h5"
     shutil.copyfile(w.part, crash)
     r = read_results(crash)
-    assert r.time.shape == (10,) and r.stats.status == "running"
-    np.testing.assert_array_equal(r.signal("joints.pin.position"), np.arange(10) * 0.1)
+    assert r.time.shape == (11,) and r.stats.status == "running"
+    np.testing.assert_array_equal(r.signal("joints.pin.position"), np.arange(11) * 0.1)
     w.close({"status": "ok"})
     assert len(read_results(path).time) == 12
 
@@ -272,12 +277,107 @@ def test_signals_in_the_record_are_stored_as_given(model, tmp_path):
 def test_slow_runs_are_flushed_by_wall_clock(model, tmp_path, monkeypatch):
     import flexsim.results as results_mod
 
-    clock = iter([0.0, 1.0, 20.0, 21.0, 22.0])  # creation, sample 1, sample 2 (20 s later), ...
+    # creation, flush of sample 1 (at once), sample 2 (1 s later), sample 3 (20 s later), its flush
+    clock = iter([0.0, 1.0, 2.0, 20.0, 21.0, 22.0])
     monkeypatch.setattr(results_mod, "monotonic", lambda: next(clock))
     path = tmp_path / "slow.h5"
     w = ResultsWriter(path, model, flush_every=1000)
     w.append(0.0, record(0.0))
-    assert w._written == 0  # 1 s after the start: still buffered
+    assert w._written == 1  # the first sample goes to disk at once
     w.append(0.1, record(0.1))
-    assert w._written == 2  # more than FLUSH_SECONDS since the last flush: on disk
+    assert w._written == 1  # 1 s after the last flush: still buffered
+    w.append(0.2, record(0.2))
+    assert w._written == 3  # more than FLUSH_SECONDS since the last flush: on disk
     w.close({"status": "ok"})
+
+
+# ---------------------------------------------------------------- one writer per output (issue 13.2)
+def test_second_writer_on_the_same_output_is_refused_before_it_touches_anything(model, tmp_path):
+    path = tmp_path / "r.h5"
+    first = ResultsWriter(path, model, flush_every=3)
+    for t in (0.0, 0.1, 0.2, 0.3):
+        first.append(t, record(t))
+    before = sorted(p.name for p in tmp_path.iterdir())
+    with pytest.raises(ResultsError, match=rf"r.h5: another run is writing this results file "
+                                           rf"\(pid {os.getpid()}, started .*\); wait for it to end"):
+        ResultsWriter(path, model)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # no second temporary file, lock kept
+    first.append(0.4, record(0.4))
+    first.close({"status": "ok"})
+    r = read_results(path)  # the first writer's file is whole
+    np.testing.assert_array_equal(r.time, [0.0, 0.1, 0.2, 0.3, 0.4])
+    assert not lock_path(path).exists() and not part_files(path)
+    ResultsWriter(path, model).close({"status": "ok"})  # free again once the first is done
+
+
+def test_temporary_files_are_each_writers_own(model, tmp_path):
+    a = ResultsWriter(tmp_path / "a.h5", model)
+    b = ResultsWriter(tmp_path / "b.h5", model)
+    assert a.part != b.part and a.part.name.startswith("a.h5.") and a.part.name.endswith(".part")
+    a.close({"status": "ok"})
+    b.close({"status": "ok"})
+
+
+def test_stale_lock_of_a_dead_process_is_taken_over_with_a_warning(model, tmp_path, caplog):
+    path = tmp_path / "r.h5"
+    part = tmp_path / "r.h5.abc123.part"
+    part.write_bytes(b"data of the killed run")
+    # what a SIGKILLed run leaves: its lock file (the kernel dropped the flock with the process)
+    lock_path(path).write_text(f"pid 999999\nhost x\nstarted 2026-01-01T00:00:00+00:00\npart {part}\n")
+    with caplog.at_level(logging.WARNING, logger="flexsim.results"):
+        w = ResultsWriter(path, model)
+    assert "an earlier run (pid 999999, started 2026-01-01T00:00:00+00:00) did not end cleanly" in caplog.text
+    assert f"its data up to the kill are in {part}" in caplog.text
+    w.append(0.0, record(0.0))
+    w.close({"status": "ok"})
+    assert part.read_bytes() == b"data of the killed run"  # the other run's file is not ours to touch
+    assert len(read_results(path).time) == 1
+
+
+def test_lock_is_exclusive_between_lock_objects(tmp_path):
+    path = tmp_path / "r.h5"
+    with OutputLock(path):
+        with pytest.raises(ResultsError, match="another run is writing this results file"):
+            OutputLock(path).acquire()
+    OutputLock(path).acquire().release()
+    assert not lock_path(path).exists()
+
+
+# ---------------------------------------------------------------- interrupts (issue 13.5)
+def test_signal_during_a_write_is_held_until_the_file_is_consistent(model, tmp_path):
+    """SIGINT raised while the writer flushes would leave datasets of unequal lengths; it
+    is held and delivered (as KeyboardInterrupt) after the flush."""
+    path = tmp_path / "r.h5"
+    w = ResultsWriter(path, model, flush_every=2)
+    w.append(0.0, record(0.0))
+    original = w._write
+    calls = []
+
+    def write_and_interrupt(key, data, new):
+        original(key, data, new)
+        if not calls:
+            calls.append(key)
+            signal.raise_signal(signal.SIGINT)  # arrives after the first dataset of the flush
+
+    w._write = write_and_interrupt
+    w.append(0.1, record(0.1))
+    with pytest.raises(KeyboardInterrupt):
+        w.append(0.2, record(0.2))  # the flush completes, then the interrupt is delivered
+    w._write = original
+    w.close(status="interrupted", message="interrupted at t = 0.2 s")
+    r = read_results(path)  # every dataset has the samples of /time
+    np.testing.assert_array_equal(r.time, [0.0, 0.1, 0.2])
+    np.testing.assert_array_equal(r.joint("pin").position[:, 0], [0.0, 0.1, 0.2])
+    assert r.stats.status == "interrupted" and r.stats.t_reached == pytest.approx(0.2)
+
+
+def test_keyboard_interrupt_inside_writer_context_closes_as_interrupted(model, tmp_path):
+    path = tmp_path / "ki.h5"
+    with pytest.raises(KeyboardInterrupt):
+        with ResultsWriter(path, model) as w:
+            for t in (0.0, 0.1):
+                w.append(t, record(t))
+            raise KeyboardInterrupt
+    r = read_results(path)
+    assert r.stats.status == "interrupted" and r.stats.message == "interrupted at t = 0.1 s"
+    assert len(r.time) == 2 and not part_files(path) and not lock_path(path).exists()
