@@ -211,7 +211,14 @@ def test_study_bad_options_fail_before_any_run(tmp_path, capsys, study, argv, ex
 def test_study_output_onto_a_file(tmp_path, capsys):
     model = write(tmp_path, rigid_text())
     assert main(["study", "precision", str(model), "-o", str(model)]) == 1
-    assert f"-o {model}: expected an output directory, got an existing file" in one_error_line(capsys)
+    assert (f"{model}: refusing to write the study output directory over the model file ({model})"
+            in one_error_line(capsys))
+    other = tmp_path / "notes.txt"
+    other.write_text("keep me")
+    assert main(["study", "precision", str(model), "-o", str(other)]) == 1
+    assert (f"{other}: exists and is a file; expected the name of a directory for the study output "
+            "directory (refusing to replace the file)") in one_error_line(capsys)
+    assert other.read_text() == "keep me"
 
 
 def test_plot_of_an_hdf5_file_that_is_not_results(tmp_path, capsys):
