@@ -95,7 +95,7 @@ def stop_on_signals():
 
 def run(args: argparse.Namespace) -> int:
     import flexsim
-    from flexsim.api import RunInterrupted
+    from flexsim.api import RunInterrupted, StopSignal
 
     model = flexsim.load(args.model)
     overrides = dict(integrator=args.integrator, t_end=args.t_end, tolerance=args.tolerance,
@@ -116,6 +116,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"flexsim: {args.model}: run {result.message}; {kept} (status 'interrupted')",
               file=sys.stderr)
         return 128 + getattr(signal.Signals, exc.signal_name.split(" ")[0], signal.SIGINT).value
+    except StopSignal as exc:  # before the results file was opened, or while plotting after it
+        print(f"flexsim: {args.model}: interrupted by {exc.signal_name}", file=sys.stderr)
+        return 128 + exc.signum
     finally:
         if bar is not None:
             bar.close()

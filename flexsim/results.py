@@ -32,8 +32,10 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import datetime
+import glob
 import logging
 import os
+import platform
 import signal
 import threading
 from time import monotonic
@@ -80,13 +82,7 @@ def part_files(path: str | os.PathLike) -> list[Path]:
     """Temporary files of runs on ``path`` (running, or killed before their end)."""
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
-    return sorted(p for p in directory.glob(f"{glob_escape(path.name)}.*.part") if p.is_file())
-
-
-def glob_escape(name: str) -> str:
-    import glob
-
-    return glob.escape(name)
+    return sorted(p for p in directory.glob(f"{glob.escape(path.name)}.*.part") if p.is_file())
 
 
 def lock_path(path: str | os.PathLike) -> Path:
@@ -201,9 +197,15 @@ class OutputLock:
         return self._fd is not None
 
     def acquire(self, part: Path | None = None) -> "OutputLock":
-        """Take the lock; a :class:`ResultsError` naming the holder if another run has it."""
-        import fcntl
+        """Take the lock; a :class:`ResultsError` naming the holder if another run has it.
 
+        Where ``flock`` is not available (no :mod:`fcntl`, or a file system that refuses
+        it) a WARNING says the output is not protected and the run goes on.
+        """
+        try:
+            import fcntl
+        except ImportError:  # not a POSIX system
+            fcntl = None
         for _ in range(100):  # retried only if the holder removed the file between open and lock
             try:
                 fd = os.open(self.file, os.O_RDWR | os.O_CREAT, 0o666)
@@ -211,13 +213,21 @@ class OutputLock:
                 raise ResultsError(f"{self.path}: cannot create the lock file {self.file.name} "
                                    f"({exc.strerror})") from None
             try:
+                if fcntl is None:
+                    raise OSError("no flock on this system")
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
+            except BlockingIOError:
                 holder = _lock_text(fd)
                 os.close(fd)
                 raise ResultsError(f"{self.path}: another run is writing this results file "
                                    f"({_describe_holder(holder)}); wait for it to end, stop it, "
                                    "or write elsewhere with -o") from None
+            except OSError as exc:
+                log.warning("%s: cannot lock %s (%s): a second run on this output would not be "
+                            "stopped", self.path, self.file.name, exc.strerror or exc)
+                self._fd = fd
+                self.note(part)
+                return self
             try:
                 same = os.path.samestat(os.fstat(fd), os.stat(self.file))
             except FileNotFoundError:
@@ -238,7 +248,7 @@ class OutputLock:
         if self._fd is None:
             return
         started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-        text = f"pid {os.getpid()}\nhost {os.uname().nodename}\nstarted {started}\npart {part or ''}\n"
+        text = f"pid {os.getpid()}\nhost {platform.node()}\nstarted {started}\npart {part or ''}\n"
         os.ftruncate(self._fd, 0)
         os.pwrite(self._fd, text.encode(), 0)
 
@@ -273,7 +283,7 @@ def _describe_holder(text: str) -> str:
     f = _lock_fields(text)
     if "pid" not in f:
         return "its lock file was just created"
-    where = f" on {f['host']}" if f.get("host") and f.get("host") != os.uname().nodename else ""
+    where = f" on {f['host']}" if f.get("host") and f.get("host") != platform.node() else ""
     return f"pid {f['pid']}{where}, started {f.get('started', '?')}"
 
 

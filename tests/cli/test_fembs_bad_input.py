@@ -197,7 +197,7 @@ def test_too_many_output_nodes_names_the_available_count(box, capsys):
 
 
 @pytest.mark.parametrize("name,message", [
-    ("nodir/x.sid.h5", "cannot write the file: the directory"),
+    ("nodir/x.sid.h5", "cannot write the SID file: the directory"),
     ("x", "unknown SID file type"),
     ("x.txt", "unknown SID file type"),
 ])

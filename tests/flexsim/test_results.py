@@ -381,3 +381,19 @@ def test_keyboard_interrupt_inside_writer_context_closes_as_interrupted(model, t
     r = read_results(path)
     assert r.stats.status == "interrupted" and r.stats.message == "interrupted at t = 0.1 s"
     assert len(r.time) == 2 and not part_files(path) and not lock_path(path).exists()
+
+
+def test_without_flock_the_run_goes_on_with_a_warning(model, tmp_path, caplog, monkeypatch):
+    """Where flock does not exist (no fcntl) or the file system refuses it, the output is
+    not protected: said in a warning, and the results are still written."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "fcntl", None)  # import fcntl -> ImportError
+    path = tmp_path / "r.h5"
+    with caplog.at_level(logging.WARNING, logger="flexsim.results"):
+        w = ResultsWriter(path, model)
+    assert "cannot lock r.h5.lock (no flock on this system): a second run on this output would not be stopped" \
+        in caplog.text
+    w.append(0.0, record(0.0))
+    w.close({"status": "ok"})
+    assert len(read_results(path).time) == 1 and not lock_path(path).exists()
