@@ -225,22 +225,27 @@ def test_directory_instead_of_sid(tmp_path, capsys, command):
 def test_convert_into_missing_directory_names_the_target(box_sid, tmp_path, capsys):
     out = tmp_path / "nodir" / "y.SID_FEM"
     assert main(["convert", str(box_sid), str(out)]) == 1
-    assert f"{out}: cannot write the file: the directory {str(out.parent)!r} does not exist" in error_line(capsys)
+    assert f"{out}: cannot write the SID file: the directory {str(out.parent)!r} does not exist" in error_line(capsys)
 
 
 def test_convert_onto_a_directory_leaves_no_temporary(box_sid, tmp_path, capsys):
     target = tmp_path / "y.sid.h5"
     target.mkdir()
     assert main(["convert", str(box_sid), str(target)]) == 1
-    assert f"{target}: is a directory; expected the name of a file to write" in error_line(capsys)
+    assert f"{target}: is a directory; expected the name of a SID file to write" in error_line(capsys)
     assert files(tmp_path) == ["y.sid.h5"]
 
 
-def test_convert_onto_itself_keeps_the_file_readable(box_sid, tmp_path, capsys):
+def test_convert_onto_itself_is_refused_and_keeps_the_file(box_sid, tmp_path, capsys):
+    """An output that is the command's input is refused (issue 13.3), also by another name."""
     path = tmp_path / "same.sid.h5"
     path.write_bytes(box_sid.read_bytes())
-    assert main(["convert", str(path), str(path)]) == 0
-    assert read_sid(path).nq == 2 and files(tmp_path) == ["same.sid.h5"]
+    before = path.read_bytes()
+    for output in (path, tmp_path / "." / "same.sid.h5"):
+        assert main(["convert", str(path), str(output)]) == 1
+        assert (f"{output}: refusing to write the SID file over the input SID file ({path}); choose another "
+                "output name") in error_line(capsys)
+    assert path.read_bytes() == before and read_sid(path).nq == 2 and files(tmp_path) == ["same.sid.h5"]
 
 
 def test_ascii_sid_with_a_byte_order_mark_reads(box_sid, tmp_path, capsys):
