@@ -151,12 +151,11 @@ def check_arguments(args) -> None:
         _check_methods(args.integrators)
     if getattr(args, "reference", None):
         _check_methods([args.reference], "--reference")
-    if args.output:
-        from flexsim.results import check_output_path
+    from flexsim.results import check_output_path
 
-        # files are written into the directory (never replacing it): only a file there is refused
-        check_output_path(args.output, "study output directory", inputs={args.model: "the model file"},
-                          directory=True, replace=False, make_parents=True)
+    # files are written into the directory (never replacing it): only a file there is refused
+    check_output_path(_out_dir(args), "study output directory", inputs={args.model: "the model file"},
+                      directory=True, replace=False, make_parents=True)
     if getattr(args, "signals", None):
         _check_signals(args)
 

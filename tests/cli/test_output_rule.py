@@ -260,3 +260,13 @@ def test_helper_input_given_by_another_name_is_recognized(tmp_path):
         check_output_path(tmp_path / "link.toml", "results file", inputs={model: "the model file"})
     with pytest.raises(UnsafeOutputError, match="over an input of this command"):
         check_output_path(tmp_path / "." / "m.toml", "results file", inputs=[model])
+
+
+def test_study_default_directory_that_is_a_file_is_refused(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    Path("m.toml").write_text(RIGID.read_text())
+    Path("study-m").write_text("my notes")  # the default output directory's name, as a file
+    assert flexsim(["study", "precision", "m.toml"]) == 1
+    assert error_line(capsys) == (f"flexsim: error: {tmp_path}/study-m: exists and is a file; expected the name "
+                                  "of a directory for the study output directory (refusing to replace the file)")
+    assert Path("study-m").read_text() == "my notes"
