@@ -40,6 +40,20 @@ STRUCTURES = (0, 1, 2, 3, 4)
 #: asymmetry.
 SYMMETRY_RTOL = 1e-8
 
+#: Tolerance of the rotation check of a node's ``AP.m0``: max |A^T A - I| <= ROTATION_TOL and
+#: det A > 0. A rotation written with 7 significant digits (single precision, the shortest
+#: format in use) has entry errors <= 5e-8, so |A^T A - I| <= 3e-7; FEMBS's 12 digits give
+#: about 1e-11. 1e-6 accepts both, and an orientation that far off is a negligible 1e-6 rad,
+#: while a matrix that is not a rotation (zero, scaled, sheared) deviates by O(1).
+ROTATION_TOL = 1e-6
+
+#: Kinds of geometric-stiffness load cases and the number of components of each:
+#: 3 axes for nodal forces, nodal moments and translational accelerations, the 6
+#: centrifugal products (in Oe's column order) for ``centrifugal``.
+LOAD_CASE_KINDS = {"node_force": 3, "node_moment": 3, "centrifugal": 6, "acceleration": 3}
+#: Load-case kinds applied at a SID node (their ``node`` names it).
+NODAL_LOAD_CASE_KINDS = ("node_force", "node_moment")
+
 #: Body terms in the order of the SID file.
 BODY_TERMS = ("mdCM", "J", "Ct", "Cr", "Me", "Gr", "Ge", "Oe", "ksigma", "Ke", "De")
 #: Node terms in the order of the SID file.
@@ -238,6 +252,7 @@ class Node:
             _check_term(getattr(self, term), f"{label}.{term}", shape, nq)
         if self.sigma is not None:
             _check_term(self.sigma, f"{label}.sigma", (6, nq), nq)
+        _check_rotation(self.AP.m0, f"{label}.AP")
 
     @property
     def position(self) -> np.ndarray:
@@ -305,6 +320,39 @@ class LoadCase:
     matrix: np.ndarray
     node: str = ""
     component: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise SIDValueError(f"load case {self.name!r}: the name must be a non-empty string")
+        label = f"load case {self.name!r}"
+        if self.kind not in LOAD_CASE_KINDS:
+            raise SIDValueError(f"{label}: kind must be one of {', '.join(LOAD_CASE_KINDS)}, "
+                                f"got {self.kind!r}")
+        n = LOAD_CASE_KINDS[self.kind]
+        if (isinstance(self.component, bool) or not isinstance(self.component, (int, np.integer))
+                or not 0 <= self.component < n):
+            raise SIDValueError(f"{label}: component of a {self.kind!r} case must be an integer "
+                                f"0..{n - 1}, got {self.component!r}")
+        object.__setattr__(self, "component", int(self.component))
+        if not isinstance(self.node, str):
+            raise SIDValueError(f"{label}: node must be a string, got {self.node!r}")
+        if self.kind in NODAL_LOAD_CASE_KINDS and not self.node:
+            raise SIDValueError(f"{label}: a {self.kind!r} case must name the loaded SID node")
+        if self.kind not in NODAL_LOAD_CASE_KINDS and self.node:
+            raise SIDValueError(f"{label}: a {self.kind!r} case is not applied at a node, "
+                                f"but names node {self.node!r}")
+        try:
+            matrix = np.array(self.matrix, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise SIDValueError(f"{label}: matrix is not numeric ({exc})") from None
+        if matrix.ndim != 2 or matrix.shape[0] != matrix.shape[1]:
+            raise SIDValueError(f"{label}: matrix must be square (nq, nq), got shape {matrix.shape}")
+        if not np.all(np.isfinite(matrix)):
+            bad = np.argwhere(~np.isfinite(matrix))[0]
+            raise SIDValueError(f"{label}: matrix has non-finite values (first at row {bad[0] + 1}, "
+                                f"column {bad[1] + 1}: {float(matrix[tuple(bad)])})")
+        _check_symmetric(matrix, f"{label}: matrix")
+        object.__setattr__(self, "matrix", matrix)
 
 
 @dataclass(frozen=True, eq=False)
@@ -390,10 +438,15 @@ class SID:
                 f"surface mesh: modes has {self.surface.modes.shape[0]} mode shapes, expected nq = {nq}"
             )
         for case in self.load_cases:
+            if not isinstance(case, LoadCase):
+                raise SIDValueError(f"load cases: expected LoadCase objects, got {type(case).__name__}")
             if np.shape(case.matrix) != (nq, nq):
                 raise SIDValueError(
                     f"load case {case.name!r}: matrix must be ({nq}, {nq}), got {np.shape(case.matrix)}"
                 )
+            if case.kind in NODAL_LOAD_CASE_KINDS and case.node not in names:
+                raise SIDValueError(f"load case {case.name!r}: no SID node {case.node!r} to load; "
+                                    f"the SID has nodes {names}")
 
     # ---------------------------------------------------------------- basics
     @property
@@ -455,6 +508,17 @@ def _check_term(t: Taylor, label: str, shape: tuple[int, int], nq: int) -> None:
         raise SIDValueError(f"{label}: m0 must have shape {shape} for nq = {nq}, got {t.m0.shape}")
     if t.nq != nq:
         raise SIDValueError(f"{label}: nq = {t.nq}, but the body has nelastq = {nq}")
+
+
+def _check_rotation(a: np.ndarray, label: str) -> None:
+    """Raise :class:`SIDValueError` unless ``a`` (3, 3) is a rotation within ROTATION_TOL."""
+    dev = float(np.max(np.abs(a.T @ a - np.eye(3))))
+    det = float(np.linalg.det(a))
+    if not dev <= ROTATION_TOL or det <= 0.0:
+        what = "a reflection (det < 0)" if dev <= ROTATION_TOL else f"max |A^T A - I| = {dev:.3g}"
+        raise SIDValueError(f"{label}: the node orientation must be a rotation matrix "
+                            f"(orthonormal within {ROTATION_TOL:g}, det +1); got {what}, "
+                            f"det = {det:.3g}")
 
 
 def _check_symmetric(a: np.ndarray, label: str) -> None:

@@ -108,7 +108,7 @@ def test_info_on_h5_with_extras(tmp_path, capsys):
 
     sid = read_sid(_shared("five_node_model.sid_fem"))
     sid = dataclasses.replace(sid, provenance={"tool": "fembs 0.1.0"},
-                              load_cases=(LoadCase("force:2519:x", "node_force", np.eye(2)),),
+                              load_cases=(LoadCase("force:2519:x", "node_force", np.eye(2), "2519"),),
                               validation={"frequency_full_hz": np.array([49.6, 63.4])})
     path = tmp_path / "body.sid.h5"
     write_sid(path, sid)

@@ -84,15 +84,21 @@ def synthetic_sid(seed: int = 0, n_points: int = 40, n_nodes: int = 4, nq: int =
         pts = c[:6]
         kw = dict(
             surface=SurfaceMesh(pts, np.array([[0, 1, 2], [3, 4, 5]]), P[:, :6, :]),
-            load_cases=(LoadCase("force:tip:x", "node_force", rng.normal(size=(nq, nq)),
+            load_cases=(LoadCase("force:tip:x", "node_force", _sym(rng.normal(size=(nq, nq))),
                                  nodes[0].name, 0),
-                        LoadCase("centrifugal:w1w2", "centrifugal", rng.normal(size=(nq, nq)))),
+                        LoadCase("centrifugal:w1w2", "centrifugal",
+                                 _sym(rng.normal(size=(nq, nq))), "", 3)),
             provenance={"tool": "tests", "seed": str(seed)},
             validation={"frequency_full_hz": rng.uniform(1, 100, nq),
                         "frequency_reduced_hz": rng.uniform(1, 100, nq)},
         )
     return SID(mass, tuple(f"mode {k + 1}" for k in range(nq)), tuple(nodes), **terms,
                name=f"synthetic{seed}", comment=f"synthetic point-mass body, seed {seed}", **kw)
+
+
+def _sym(a: np.ndarray) -> np.ndarray:
+    """Symmetric part: projected geometric stiffness matrices are symmetric."""
+    return 0.5 * (a + a.T)
 
 
 def taylor_pairs(a: SID, b: SID):

@@ -335,3 +335,16 @@ def test_crlf_line_endings_and_line_numbers(tmp_path):
     path.write_bytes("\r\n".join(lines).encode())
     with pytest.raises(SIDFormatError, match=r"crlf\.sid_fem:5: refmod\.mass: expected a number"):
         read(path)
+
+
+def test_zero_orientation_is_rejected(tmp_path):
+    # example_3_ev writes node 3's AP as structure 4 (unit) without entries; changed to
+    # structure 0 the orientation becomes all zero, which used to be accepted.
+    lines = shared_file("example_3_ev.sid_fem").read_text().splitlines()
+    n = _index(lines, r"new node\s+=\s+3$")
+    a = _index(lines, r"^\s+AP\s*$", n)
+    s = _index(lines, r"structure\s+=\s+4", a)
+    lines[s] = lines[s].replace("4", "0")
+    err = _fails(tmp_path, lines, r"node '3'.AP: the node orientation must be a rotation matrix "
+                                  r"\(orthonormal within 1e-06, det \+1\); got max \|A\^T A - I\| = 1")
+    assert err.line == n + 1
