@@ -96,14 +96,17 @@ def test_layout_is_as_documented(tmp_path):
     path = tmp_path / "x.sid.h5"
     write_sid(path, synthetic_sid(0, nq=3))
     with h5py.File(path) as f:
-        assert f.attrs["format"] == "SID" and f.attrs["format_version"] == 1
+        assert f.attrs["format"] == b"SID" and f.attrs["format_version"] == 1
         assert f["body/Gr/m0"].shape == (3, 9) and f["body/Oe/m1"].shape == (3, 6, 3)
         assert f["body/Ke"].attrs["structure"] == 2
-        assert f["frame/0001"].attrs["name"] == "iface 1"
+        assert f["frame/0001"].attrs["name"].decode("utf-8") == "iface 1"
         assert f["frame/0001/phi/m0"].shape == (3, 3)
         assert f["surface/modes"].shape[0] == 3
         assert set(f["validation"]) == {"frequency_full_hz", "frequency_reduced_hz"}
-        assert f["provenance"].attrs["tool"] == "tests"
+        assert f["provenance"].attrs["tool"] == b"tests"
+        # checksums: Fletcher-32 on every dataset, the 1.10 format for the metadata
+        assert f["body/Ke/m0"].fletcher32 and f["surface/modes"].fletcher32
+        assert f.id.get_create_plist().get_version()[0] >= 2  # superblock with checksum
 
 
 def _edit(path, action):
@@ -233,3 +236,38 @@ def test_deleting_any_object_or_attribute_reads_or_raises_format_error(tmp_path)
     # only the optional groups (surface, load cases, provenance, validation and
     # their contents, node sigma) may go missing without an error
     assert outcomes["rejected"] > 3 * outcomes["read"] > 0
+
+
+@pytest.mark.parametrize("action, match", [
+    (lambda f: f["load_cases/0000/matrix"].__setitem__((0, 0), np.nan),
+     r"'load_cases/0000': load case 'force:tip:x': matrix has non-finite values \(first at row 1, "
+     r"column 1: nan\)"),
+    (lambda f: f["load_cases/0000"].attrs.__setitem__("kind", -7),
+     r"'load_cases/0000': load case 'force:tip:x': kind must be one of node_force, node_moment, "
+     r"centrifugal, acceleration, got '-7'"),
+    (lambda f: f["load_cases/0000"].attrs.__setitem__("node", "garbage"),
+     r"load case 'force:tip:x': no SID node 'garbage' to load"),
+    (lambda f: f["load_cases/0001"].attrs.__setitem__("component", 9),
+     r"'load_cases/0001': load case 'centrifugal:w1w2': component of a 'centrifugal' case must be "
+     r"an integer 0..5, got 9"),
+    (lambda f: f["frame/0000/AP/m0"].__setitem__((), np.zeros((3, 3))),
+     r"'frame/0000': node '\S+'.AP: the node orientation must be a rotation matrix"),
+])
+def test_bad_load_cases_and_orientations_are_rejected_when_read(tmp_path, action, match, capsys):
+    # These used to pass read_sid and `fembs info --check`; flexsim then failed at t = 0.
+    # The file is rewritten without checksums so that the edit is the only damage.
+    from cli.fembs import main
+
+    path = tmp_path / "x.sid.h5"
+    write_sid(path, synthetic_sid(0, nq=3))
+    with h5py.File(path, "a") as f:
+        for name in ("load_cases/0000/matrix", "frame/0000/AP/m0"):
+            data = f[name][()]
+            del f[name]
+            f.create_dataset(name, data=data)
+    _edit(path, action)
+    with pytest.raises(SIDFormatError, match=match) as info:
+        read_sid(path)
+    assert str(info.value).startswith(f"{path}: ")
+    assert main(["info", "--check", str(path)]) == 1
+    assert capsys.readouterr().err == f"fembs: error: {info.value}\n"
