@@ -4,21 +4,27 @@ from __future__ import annotations
 
 import argparse
 
+from cli.fembs_info import add_layout_arguments, layouts
+
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("input", help="SID file to read (.sid.h5, .h5 or .SID_FEM)")
     parser.add_argument("output", help="SID file to write (.sid.h5, .h5 or .SID_FEM)")
-    parser.add_argument("--gr-layout", choices=("axis", "mode"), default="axis",
-                        help="Gr/Ge column layout of the ASCII input (default: axis, as FEMBS)")
-    parser.add_argument("--out-gr-layout", choices=("axis", "mode"), default="axis",
-                        help="Gr/Ge column layout of an ASCII output (default: axis)")
+    add_layout_arguments(parser)
+    add_layout_arguments(parser, "out-")
 
 
 def run(args: argparse.Namespace) -> int:
-    from fembs_py.sid.io import format_of, read_sid, write_sid
+    from fembs_py.sid.io import format_of, read_sid_layouts, write_sid
 
     format_of(args.output)  # reject an unknown output suffix before reading
-    sid = read_sid(args.input, gr_layout=args.gr_layout)
-    write_sid(args.output, sid, gr_layout=args.out_gr_layout)
+    gr, ge = layouts(args.gr_layout, args.ge_layout)
+    sid, choices = read_sid_layouts(args.input, gr_layout=gr, ge_layout=ge)
+    for choice in choices:
+        if choice.how != "given":
+            print(f"read {args.input}: columns of {choice.describe()}")
+    out_gr, out_ge = layouts(args.out_gr_layout, args.out_ge_layout, "axis")
+    write_sid(args.output, sid, gr_layout=out_gr, ge_layout=out_ge)
     print(f"wrote {args.output} ({sid.nq} modes, {len(sid.nodes)} nodes)")
     return 0

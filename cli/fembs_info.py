@@ -15,17 +15,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="compare the redundant SID terms; exit 1 if a relation fails")
     parser.add_argument("--rtol", type=float, default=None,
                         help="relative tolerance of --check (default 1e-9)")
-    parser.add_argument("--gr-layout", choices=("axis", "mode"), default="axis",
-                        help="Gr/Ge column layout of an ASCII file (default: axis, as FEMBS)")
+    add_layout_arguments(parser)
+
+
+def add_layout_arguments(parser: argparse.ArgumentParser, prefix: str = "") -> None:
+    """``--gr-layout`` and ``--ge-layout`` (``prefix`` e.g. ``"out-"`` for an output file)."""
+    choices = ("axis", "mode") if prefix else ("axis", "mode", "auto")
+    default = "axis" if prefix else "auto: the layout for which J/Gr resp. Ge/Cr holds"
+    parser.add_argument(f"--{prefix}gr-layout", choices=choices, default=None,
+                        help=f"column layout of Gr in an ASCII {prefix and 'output '}file, and of Ge "
+                             f"unless --{prefix}ge-layout is given (axis: as FEMBS; default: "
+                             f"{default})")
+    parser.add_argument(f"--{prefix}ge-layout", choices=choices, default=None,
+                        help=f"column layout of Ge in an ASCII {prefix and 'output '}file "
+                             f"(default: that of --{prefix}gr-layout, else {default})")
+
+
+def layouts(gr: str | None, ge: str | None, default: str = "auto") -> tuple[str, str]:
+    """(Gr layout, Ge layout) from the two options: ``--gr-layout`` alone sets both."""
+    gr = gr or default
+    return gr, ge or gr
 
 
 def _vector(v: np.ndarray) -> str:
     return " ".join(f"{x:13.6g}" for x in v)
 
 
-def summary(sid, path: str, fmt: str) -> str:
-    """The text ``fembs info`` prints (SI units as the SID stores them)."""
+def summary(sid, path: str, fmt: str, choices=()) -> str:
+    """The text ``fembs info`` prints (SI units as the SID stores them).
+
+    ``choices`` are the :class:`~fembs_py.sid.layout.LayoutChoice` of an ASCII file.
+    """
     lines = [f"file:            {path} ({fmt})"]
+    lines += [f"columns of {c.describe()}" for c in choices]
     if sid.name:
         lines.append(f"body:            {sid.name}")
     if sid.comment:
@@ -69,13 +91,14 @@ def summary(sid, path: str, fmt: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from fembs_py.sid.check import DEFAULT_RTOL, check_consistency
-    from fembs_py.sid.io import format_of, read_sid
+    from fembs_py.sid.io import format_of, read_sid_layouts
 
     if args.rtol is not None and not (np.isfinite(args.rtol) and args.rtol > 0):
         raise FembsError(f"--rtol must be a positive relative tolerance, got {args.rtol}")
     fmt = {"h5": "HDF5", "sid_fem": "FEMBS ASCII"}.get(format_of(args.file).name, "SID")
-    sid = read_sid(args.file, gr_layout=args.gr_layout)
-    print(summary(sid, args.file, fmt))
+    gr, ge = layouts(args.gr_layout, args.ge_layout)
+    sid, choices = read_sid_layouts(args.file, gr_layout=gr, ge_layout=ge)
+    print(summary(sid, args.file, fmt, choices))
     if not args.check:
         return 0
     report = check_consistency(sid, DEFAULT_RTOL if args.rtol is None else args.rtol)

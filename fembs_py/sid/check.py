@@ -156,7 +156,6 @@ def check_consistency(sid: SID, rtol: float = DEFAULT_RTOL) -> ConsistencyReport
     ConsistencyReport
         One row per relation, in the order of the module docstring.
     """
-    nq = sid.nq
     rows = []
 
     ok = _carries(sid.mdCM, True) and _carries(sid.Ct, False)
@@ -174,9 +173,7 @@ def check_consistency(sid: SID, rtol: float = DEFAULT_RTOL) -> ConsistencyReport
     rows.append(_row("AP/psi", "AP.m1_k = skew(psi_k)", rtol, pairs,
                      "no node carries AP.m1 and psi"))
 
-    ok = _carries(sid.Ge, False) and _carries(sid.Cr, True)
-    pairs = [("", sid.Ge.m0, 2.0 * sid.Cr.m1.reshape(nq, 3 * nq))] if ok else []
-    rows.append(_row("Ge/Cr", "Ge_k = 2 dCr/dq_k", rtol, pairs,
+    rows.append(_row("Ge/Cr", "Ge_k = 2 dCr/dq_k", rtol, ge_cr_pairs(sid.Ge, sid.Cr),
                      _absent(("Ge", sid.Ge, False), ("Cr.m1", sid.Cr, True))))
 
     j1 = sid.J.m1[:, 0, :].T if sid.J.m1 is not None else None  # (nq, 6), [11 22 33 12 13 23]
@@ -190,12 +187,30 @@ def check_consistency(sid: SID, rtol: float = DEFAULT_RTOL) -> ConsistencyReport
     rows.append(_row("Oe/J", "Oe0 = -1/2 d(w^T J w)/dq", rtol, pairs,
                      _absent(("Oe", sid.Oe, False), ("J.m1", sid.J, True))))
 
-    ok = _carries(sid.Gr, False) and _carries(sid.J, True)
-    if ok:
-        g = sid.gr_blocks()
-        pairs = [("", j1, matrix_to_j6(0.5 * (g + g.transpose(0, 2, 1))))]
-    else:
-        pairs = []
-    rows.append(_row("J/Gr", "J1_k = sym(Gr_k)", rtol, pairs,
+    rows.append(_row("J/Gr", "J1_k = sym(Gr_k)", rtol, j_gr_pairs(sid.J, sid.Gr),
                      _absent(("Gr", sid.Gr, False), ("J.m1", sid.J, True))))
     return ConsistencyReport(tuple(rows), rtol)
+
+
+def ge_cr_pairs(ge: Taylor, cr: Taylor) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The two sides of Ge/Cr (Ge axis-grouped), or [] if the relation does not apply."""
+    if not (_carries(ge, False) and _carries(cr, True)):
+        return []
+    nq = cr.nq
+    return [("", ge.m0, 2.0 * cr.m1.reshape(nq, 3 * nq))]
+
+
+def j_gr_pairs(j: Taylor, gr: Taylor) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The two sides of J/Gr (Gr axis-grouped), or [] if the relation does not apply."""
+    if not (_carries(gr, False) and _carries(j, True)):
+        return []
+    nq = gr.nq
+    g = gr.m0.reshape(3, 3, nq).transpose(2, 0, 1)  # Gr_k, as SID.gr_blocks
+    return [("", j.m1[:, 0, :].T, matrix_to_j6(0.5 * (g + g.transpose(0, 2, 1))))]
+
+
+def relative_deviation(pairs: list[tuple[str, np.ndarray, np.ndarray]]) -> float | None:
+    """Largest relative deviation over ``pairs`` (as in the report), None if there are none."""
+    if not pairs:
+        return None
+    return max(_compare(lhs, rhs)[1] for _, lhs, rhs in pairs)

@@ -280,12 +280,17 @@ class _Reader:
             raise self.corrupt(exc) from None
         return self.dataset(name, dtype=None)
 
-    def attr(self, obj, key: str, kind: type):
+    def attr(self, obj, key: str, kind: type, attrs=None):
+        """Attribute ``key`` of ``obj`` as ``kind``; ``attrs`` is ``obj.attrs`` if already at hand."""
         self.where = f"attribute '{key}' of '{obj.name}'"
         try:
-            if key not in obj.attrs:
-                raise self.error(f"missing attribute '{key}' of '{obj.name}'")
-            value = obj.attrs[key]
+            attrs = obj.attrs if attrs is None else attrs
+            try:
+                value = attrs[key]
+            except KeyError:
+                if key in attrs:  # present but unreadable
+                    raise
+                raise self.error(f"missing attribute '{key}' of '{obj.name}'") from None
         except H5_ERRORS as exc:
             raise self.corrupt(exc) from None
         try:
@@ -304,7 +309,8 @@ class _Reader:
 
     def taylor(self, name: str, label: str, nq: int) -> Taylor:
         g = self.group(name)
-        a = {key: self.attr(g, key, int) for key in _TAYLOR_ATTRS}
+        attrs = g.attrs
+        a = {key: self.attr(g, key, int, attrs) for key in _TAYLOR_ATTRS}
         if a["order"] not in (0, 1):
             raise self.error(f"'{name}': order must be 0 or 1, got {a['order']}")
         if a["nq"] != nq:
@@ -407,8 +413,8 @@ def _index_key(key: str) -> tuple[int, str]:
     return (int(key), key) if key.isdigit() else (-1, key)
 
 
-def read(path: str | os.PathLike, *, gr_layout: str = "axis") -> SID:
-    """Read a ``.sid.h5`` file (``gr_layout`` is ignored: HDF5 is always axis-grouped).
+def read(path: str | os.PathLike, *, gr_layout: str = "axis", ge_layout: str | None = None) -> SID:
+    """Read a ``.sid.h5`` file (the layouts are ignored: HDF5 is always axis-grouped).
 
     Raises
     ------

@@ -37,7 +37,8 @@ class SIDFormat:
     suffixes
         Lower-case file name endings that select the format.
     module
-        Module defining ``read(path, *, gr_layout)`` and ``write(path, sid, **options)``.
+        Module defining ``read(path)`` and ``write(path, sid, **options)``; a format with
+        a choice of Gr/Ge column layouts also ``read_layouts(path, *, gr_layout, ge_layout)``.
     """
 
     name: str
@@ -72,7 +73,8 @@ def format_of(path: str | os.PathLike) -> SIDFormat:
     raise SIDFormatError(f"unknown SID file type; expected a name ending in one of {known}", path)
 
 
-def read_sid(path: str | os.PathLike, *, gr_layout: str = "axis") -> SID:
+def read_sid(path: str | os.PathLike, *, gr_layout: str = "auto",
+             ge_layout: str | None = None) -> SID:
     """Read a SID file (format from the suffix).
 
     Parameters
@@ -80,10 +82,14 @@ def read_sid(path: str | os.PathLike, *, gr_layout: str = "axis") -> SID:
     path
         ``.sid.h5``/``.h5`` or ``.sid_fem`` file.
     gr_layout
-        Column layout of Gr and Ge in an ASCII file: ``"axis"`` (FEMBS, column
-        ``(a-1)*nq + k``) or ``"mode"`` (column ``(k-1)*3 + a``, used by other
-        open writers); the result is always axis-grouped. HDF5 files are always
-        axis-grouped and ignore this option.
+        Column layout of Gr in an ASCII file: ``"axis"`` (FEMBS, column
+        ``(a-1)*nq + k``), ``"mode"`` (column ``(k-1)*3 + a``, used by other
+        open writers) or ``"auto"`` (default: the layout for which J/Gr holds,
+        FEMBS's if that does not decide; see :mod:`fembs_py.sid.layout`).
+    ge_layout
+        Column layout of Ge likewise (``"auto"``: decided by Ge/Cr); None
+        (default) takes ``gr_layout``. The result is always axis-grouped. HDF5
+        files are always axis-grouped and ignore both options.
 
     Raises
     ------
@@ -93,12 +99,32 @@ def read_sid(path: str | os.PathLike, *, gr_layout: str = "axis") -> SID:
     OSError
         The file does not exist or cannot be opened.
     """
-    if gr_layout not in GR_LAYOUTS:
-        raise SIDFormatError(f"gr_layout must be one of {GR_LAYOUTS}, got {gr_layout!r}", path)
+    return read_sid_layouts(path, gr_layout=gr_layout, ge_layout=ge_layout)[0]
+
+
+def read_sid_layouts(path: str | os.PathLike, *, gr_layout: str = "auto",
+                     ge_layout: str | None = None) -> tuple[SID, tuple]:
+    """:func:`read_sid`, and how the Gr and Ge columns were read.
+
+    Returns
+    -------
+    (SID, choices)
+        ``choices`` is ``(LayoutChoice of Gr, LayoutChoice of Ge)`` for an ASCII file
+        (:class:`fembs_py.sid.layout.LayoutChoice`) and ``()`` for the HDF5 form,
+        which has one layout only.
+    """
+    from .layout import check_layout_option
+
+    ge_layout = gr_layout if ge_layout is None else ge_layout
+    check_layout_option(gr_layout, "gr_layout", path)
+    check_layout_option(ge_layout, "ge_layout", path)
     fmt = format_of(path)
     if Path(path).is_dir():
         raise SIDFormatError("is a directory; expected a SID file", path)
-    return importlib.import_module(fmt.module).read(path, gr_layout=gr_layout)
+    module = importlib.import_module(fmt.module)
+    if hasattr(module, "read_layouts"):
+        return module.read_layouts(path, gr_layout=gr_layout, ge_layout=ge_layout)
+    return module.read(path), ()
 
 
 def write_sid(path: str | os.PathLike, sid: SID, **options) -> None:

@@ -12,6 +12,7 @@ raises :class:`~fembs_py.sid.errors.SIDFormatError` with the file and line.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import re
@@ -22,6 +23,7 @@ import numpy as np
 
 from .errors import SIDFormatError, SIDValueError
 from .io import GR_LAYOUTS, atomic_output
+from .layout import LayoutChoice, check_layout_option, mode_to_axis_columns, resolve_layouts
 from .model import (BODY_TERMS, SID, STRUCTURE_SYMMETRIC, STRUCTURE_UNIT, STRUCTURE_ZERO, Node,
                     Taylor)
 
@@ -47,6 +49,8 @@ _BODY_TERMS = {t.lower(): t for t in BODY_TERMS}
 OPTIONAL_BODY_TERMS = ("ksigma", "De")
 _PARAMS = ("order", "nrow", "ncol", "nq", "nqn", "structure")
 
+log = logging.getLogger(__name__)
+
 
 def body_shapes(nq: int) -> dict[str, tuple[int, int]]:
     """Shapes (nrow, ncol) of the body terms for ``nq`` modes."""
@@ -62,15 +66,6 @@ def node_shapes(nq: int) -> dict[str, tuple[int, int]]:
     return {"origin": (3, 1), "phi": (3, nq), "psi": (3, nq), "AP": (3, 3), "sigma": (6, nq)}
 
 
-def mode_to_axis_columns(nq: int) -> np.ndarray:
-    """Index array p with ``axis_grouped = mode_grouped[:, p]`` for 3*nq columns.
-
-    Axis-grouped column ``a*nq + k`` is mode-grouped column ``k*3 + a`` (0-based).
-    """
-    a, k = np.divmod(np.arange(3 * nq), nq)
-    return k * 3 + a
-
-
 # --------------------------------------------------------------------------- reader
 @dataclass
 class _Block:
@@ -82,14 +77,13 @@ class _Block:
 
 
 class _Reader:
-    def __init__(self, text: str, path: str, gr_layout: str):
+    def __init__(self, text: str, path: str):
         # split on "\n" only, so that line numbers are those of an editor
         self.lines = text.split("\n")
         self.last = len(self.lines) - (self.lines[-1] == "")  # number of the last line
         self.empty = not text.strip()
         self.pos = 0
         self.path = path
-        self.gr_layout = gr_layout
         self.nq: int | None = None
 
     # ---------------------------------------------------------------- lexing
@@ -441,34 +435,41 @@ class _Reader:
                 w1 = np.zeros(m1.shape, dtype=bool)
                 w1[r[is1], c[is1], k[is1]] = True
                 m1 = np.where(~w1 & w1.transpose(1, 0, 2), m1.transpose(1, 0, 2), m1)
-        if term in ("Gr", "Ge") and self.gr_layout == "mode":
-            p = mode_to_axis_columns(nq)
-            m0 = m0[:, p]
-            m1 = None if m1 is None else m1[:, p, :]
-        try:
+        try:  # Gr and Ge keep the file's column order here; see read_layouts
             return Taylor(m0, nq, m1, structure, nqn, term)
         except SIDValueError as exc:
             raise self.error(f"{label}: {exc}", start) from None
 
 
-def read(path: str | os.PathLike, *, gr_layout: str = "axis") -> SID:
-    """Read a FEMBS-dialect ASCII SID file.
+def read(path: str | os.PathLike, *, gr_layout: str = "auto", ge_layout: str | None = None) -> SID:
+    """Read a FEMBS-dialect ASCII SID file; see :func:`read_layouts`."""
+    return read_layouts(path, gr_layout=gr_layout, ge_layout=ge_layout)[0]
+
+
+def read_layouts(path: str | os.PathLike, *, gr_layout: str = "auto",
+                 ge_layout: str | None = None) -> tuple[SID, tuple[LayoutChoice, LayoutChoice]]:
+    """Read a FEMBS-dialect ASCII SID file and say how the Gr and Ge columns were read.
 
     Parameters
     ----------
     path
         The file.
     gr_layout
-        ``"axis"`` (FEMBS: Gr/Ge column ``(a-1)*nq + k``) or ``"mode"``
-        (column ``(k-1)*3 + a``); the result is axis-grouped either way.
+        Column layout of Gr: ``"axis"`` (FEMBS: column ``(a-1)*nq + k``), ``"mode"``
+        (column ``(k-1)*3 + a``) or ``"auto"`` (default: the one for which J/Gr holds).
+    ge_layout
+        Column layout of Ge, likewise (``"auto"``: the one for which Ge/Cr holds);
+        None (default) takes ``gr_layout``. The result is axis-grouped either way.
+
+    Returns
+    -------
+    (SID, (LayoutChoice of Gr, LayoutChoice of Ge))
 
     Raises
     ------
     SIDFormatError
         With the file name, the 1-based line and what was expected.
     """
-    if gr_layout not in GR_LAYOUTS:
-        raise SIDFormatError(f"gr_layout must be one of {GR_LAYOUTS}, got {gr_layout!r}", path)
     data = Path(path).read_bytes()
     try:
         # utf-8-sig: a byte-order mark from a Windows editor is not part of the header line
@@ -477,12 +478,25 @@ def read(path: str | os.PathLike, *, gr_layout: str = "axis") -> SID:
         text = data.decode("latin-1")
     if "\x00" in text:
         raise SIDFormatError("binary data in an ASCII SID file", path)
-    return parse(text, path=str(path), gr_layout=gr_layout)
+    return parse_layouts(text, path=str(path), gr_layout=gr_layout, ge_layout=ge_layout)
 
 
-def parse(text: str, *, path: str = "<string>", gr_layout: str = "axis") -> SID:
-    """Parse the text of an ASCII SID file (see :func:`read`)."""
-    return _Reader(text, path, gr_layout).read()
+def parse(text: str, *, path: str = "<string>", gr_layout: str = "auto",
+          ge_layout: str | None = None) -> SID:
+    """Parse the text of an ASCII SID file (see :func:`read_layouts`)."""
+    return parse_layouts(text, path=path, gr_layout=gr_layout, ge_layout=ge_layout)[0]
+
+
+def parse_layouts(text: str, *, path: str = "<string>", gr_layout: str = "auto",
+                  ge_layout: str | None = None) -> tuple[SID, tuple[LayoutChoice, LayoutChoice]]:
+    """Parse the text of an ASCII SID file; the SID and the layout choices (see :func:`read_layouts`)."""
+    ge_layout = gr_layout if ge_layout is None else ge_layout
+    check_layout_option(gr_layout, "gr_layout", path)
+    check_layout_option(ge_layout, "ge_layout", path)
+    sid, choices = resolve_layouts(_Reader(text, path).read(), gr_layout, ge_layout)
+    for choice in choices:
+        log.info("%s: %s", path, choice.describe())
+    return sid, choices
 
 
 # --------------------------------------------------------------------------- writer
@@ -507,9 +521,9 @@ def _check_text(value: str, what: str, *, strip: bool) -> None:
                             f"in the ASCII form")
 
 
-def _taylor_lines(t: Taylor, term: str, indent: int, gr_layout: str, nq: int) -> list[str]:
+def _taylor_lines(t: Taylor, term: str, indent: int, layout: str, nq: int) -> list[str]:
     m0, m1 = t.m0, t.m1
-    if term in ("Gr", "Ge") and gr_layout == "mode":
+    if layout == "mode":
         inv = np.argsort(mode_to_axis_columns(nq))
         m0 = m0[:, inv]
         m1 = None if m1 is None else m1[:, inv, :]
@@ -537,16 +551,26 @@ def _taylor_lines(t: Taylor, term: str, indent: int, gr_layout: str, nq: int) ->
     return out
 
 
-def format_sid(sid: SID, *, gr_layout: str = "axis") -> str:
+def format_sid(sid: SID, *, gr_layout: str = "axis", ge_layout: str | None = None) -> str:
     """The ASCII text of ``sid`` in the FEMBS dialect.
+
+    Parameters
+    ----------
+    gr_layout, ge_layout
+        Column layout of Gr and of Ge in the file: ``"axis"`` (FEMBS, default) or
+        ``"mode"``; ``ge_layout`` None takes ``gr_layout``.
 
     Raises
     ------
     SIDValueError
-        If a name cannot be represented (a line break; an empty node name).
+        If a name cannot be represented (a line break; an empty node name) or a
+        layout is unknown.
     """
-    if gr_layout not in GR_LAYOUTS:
-        raise SIDValueError(f"gr_layout must be one of {GR_LAYOUTS}, got {gr_layout!r}")
+    ge_layout = gr_layout if ge_layout is None else ge_layout
+    for option, value in (("gr_layout", gr_layout), ("ge_layout", ge_layout)):
+        if value not in GR_LAYOUTS:
+            raise SIDValueError(f"{option} must be one of {GR_LAYOUTS}, got {value!r}")
+    layouts = {"Gr": gr_layout, "Ge": ge_layout}
     _check_text(sid.comment, "comment", strip=False)
     _check_text(sid.name, "body name", strip=False)
     for s in sid.ielastq:
@@ -571,25 +595,26 @@ def format_sid(sid: SID, *, gr_layout: str = "axis") -> str:
         for term in ("origin", "phi", "psi", "AP", "sigma"):
             t = getattr(n, term)
             if t is not None:
-                out += _taylor_lines(t, term, ind["node"], gr_layout, nq)
+                out += _taylor_lines(t, term, ind["node"], "axis", nq)
         out.append(_keyword(ind["item"], "end node"))
     out.append(_keyword(ind["block"], "end frame"))
     for term in BODY_TERMS:
-        out += _taylor_lines(getattr(sid, term), term, ind["block"], gr_layout, nq)
+        out += _taylor_lines(getattr(sid, term), term, ind["block"], layouts.get(term, "axis"), nq)
     out += [_keyword(ind["modal"], "end modal"), _keyword(ind["part"], "end part")]
     return "\n".join(out) + "\n"
 
 
-def write(path: str | os.PathLike, sid: SID, *, gr_layout: str = "axis") -> None:
+def write(path: str | os.PathLike, sid: SID, *, gr_layout: str = "axis",
+          ge_layout: str | None = None) -> None:
     """Write ``sid`` as a FEMBS-dialect ASCII file, atomically (temporary name + rename).
 
     Parameters
     ----------
-    gr_layout
-        ``"axis"`` (FEMBS, default) or ``"mode"`` for readers that expect
-        mode-grouped Gr/Ge columns.
+    gr_layout, ge_layout
+        ``"axis"`` (FEMBS, default) or ``"mode"`` for readers that expect mode-grouped
+        Gr / Ge columns; ``ge_layout`` None takes ``gr_layout``.
     """
-    text = format_sid(sid, gr_layout=gr_layout)
+    text = format_sid(sid, gr_layout=gr_layout, ge_layout=ge_layout)
     with atomic_output(path) as tmp:
         with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
             fh.write(text)

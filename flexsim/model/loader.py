@@ -260,14 +260,20 @@ def _shape(sec: Section | None) -> ShapeSpec | None:
 
 
 def _read_sid(sec: Section):
+    from fembs_py.sid.check import check_consistency
     from fembs_py.sid.errors import SIDError
     from fembs_py.sid.io import read_sid
 
     path = sec.file("sid")
     try:
-        return path, read_sid(path)
+        sid = read_sid(path)
     except (SIDError, OSError) as exc:
         raise sec.error(f"cannot read the SID file {path}: {exc}", "sid") from None
+    for row in check_consistency(sid).failed:  # a wrong convention of the writer, simulated as is
+        log.warning("%s [%s]: the SID file %s fails the consistency relation %s (%s: relative deviation "
+                    "%.2g); see `fembs info --check`", sec.path, sec.dotted("sid"), path, row.name,
+                    row.relation, row.relative_deviation)
+    return path, sid
 
 
 def _modal_body(sec: Section, name, position, rotation, sim: SimulationSpec) -> ModalBodySpec:

@@ -96,6 +96,14 @@ def synthetic_sid(seed: int = 0, n_points: int = 40, n_nodes: int = 4, nq: int =
                name=f"synthetic{seed}", comment=f"synthetic point-mass body, seed {seed}", **kw)
 
 
+def modal_model(directory: Path, sid_name: str, body: str = "rod") -> Path:
+    """A flexsim model file with one free modal body ``body`` reading ``sid_name``."""
+    path = directory / "model.toml"
+    path.write_text(f'[simulation]\nt_end = 1.0\n\n[bodies.{body}]\ntype = "modal"\n'
+                    f'sid = "{sid_name}"\n')
+    return path
+
+
 def _sym(a: np.ndarray) -> np.ndarray:
     """Symmetric part: projected geometric stiffness matrices are symmetric."""
     return 0.5 * (a + a.T)

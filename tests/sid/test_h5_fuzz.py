@@ -9,8 +9,6 @@ the checksummed HDF5 1.10 format, about one damaged file in ten ended in an h5py
 
 from __future__ import annotations
 
-import textwrap
-
 import numpy as np
 import pytest
 
@@ -18,7 +16,7 @@ from cli.fembs import main as fembs_main
 from fembs_py.sid import SID, SIDFormatError, read_sid, write_sid
 from flexsim.errors import ModelFileError
 from flexsim.model import load_model
-from sid_helpers import synthetic_sid
+from sid_helpers import modal_model, synthetic_sid
 
 #: Number of damaged files, and every how many of them also goes through the CLI and
 #: flexsim (those are slower: argument parsing, printing, the model loader).
@@ -42,23 +40,10 @@ def _damaged(data: bytes, rng: np.random.Generator) -> bytes:
     return bytes(b)
 
 
-def _model(tmp_path, sid_name: str):
-    path = tmp_path / "model.toml"
-    path.write_text(textwrap.dedent(f"""\
-        [simulation]
-        t_end = 1.0
-
-        [bodies.rod]
-        type = "modal"
-        sid = "{sid_name}"
-        """))
-    return path
-
-
 def test_flipped_bytes_read_or_raise_format_error(pristine, tmp_path, capsys):
     rng = np.random.default_rng(20261218)
     outcomes = {"read": 0, "rejected": 0}
-    model = _model(tmp_path, "body.sid.h5")
+    model = modal_model(tmp_path, "body.sid.h5")
     path = tmp_path / "body.sid.h5"
     for i in range(N_FILES):
         path.write_bytes(_damaged(pristine, rng))

@@ -27,7 +27,8 @@ def test_unknown_suffix_is_a_format_error(tmp_path):
 
 
 def test_gr_layout_option(tmp_path):
-    with pytest.raises(SIDFormatError, match=r"gr_layout must be one of \('axis', 'mode'\)"):
+    with pytest.raises(SIDFormatError,
+                       match=r"gr_layout must be one of \('axis', 'mode', 'auto'\), got 'modes'"):
         read_sid(shared_file("example.sid_fem"), gr_layout="modes")
     sid = read_sid(shared_file("five_node_model.sid_fem"))
     write_sid(tmp_path / "m.sid_fem", sid, gr_layout="mode")

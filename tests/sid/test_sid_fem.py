@@ -147,8 +147,9 @@ def test_mode_grouped_gr_layout(tmp_path):
     gr_block = text[text.index("           Gr "):text.index("end Gr")]
     assert "m0( 1, 2)             =-2.12835032523D+00" in gr_block
     assert_same_sid(sid, read(path, gr_layout="mode"))
+    assert_same_sid(sid, read(path))  # detected
     # Read in the wrong dialect, the body breaks the J/Gr and Ge/Cr relations.
-    wrong = check_consistency(read(path))
+    wrong = check_consistency(read(path, gr_layout="axis"))
     assert wrong.row("J/Gr").passed is False and wrong.row("Ge/Cr").passed is False
     nq = 2
     assert mode_to_axis_columns(nq).tolist() == [0, 3, 1, 4, 2, 5]
