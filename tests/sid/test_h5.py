@@ -10,7 +10,7 @@ from fembs_py.sid import SIDFormatError
 from fembs_py.sid import h5 as sid_h5
 from fembs_py.sid import sid_fem
 from fembs_py.sid.io import read_sid, write_sid
-from sid_helpers import assert_same_sid, synthetic_sid
+from sid_helpers import assert_same_sid, modal_model, synthetic_sid
 
 
 def _assert_same_extras(a, b):
@@ -271,3 +271,10 @@ def test_bad_load_cases_and_orientations_are_rejected_when_read(tmp_path, action
     assert str(info.value).startswith(f"{path}: ")
     assert main(["info", "--check", str(path)]) == 1
     assert capsys.readouterr().err == f"fembs: error: {info.value}\n"
+    # flexsim stops at loading, naming the SID file, instead of failing at t = 0
+    from flexsim.errors import ModelFileError
+    from flexsim.model import load_model
+
+    with pytest.raises(ModelFileError, match=r"\[bodies.rod.sid\]: cannot read the SID file ") as run:
+        load_model(modal_model(tmp_path, "x.sid.h5"))
+    assert str(run.value).endswith(str(info.value))
