@@ -278,3 +278,33 @@ def test_bad_load_cases_and_orientations_are_rejected_when_read(tmp_path, action
     with pytest.raises(ModelFileError, match=r"\[bodies.rod.sid\]: cannot read the SID file ") as run:
         load_model(modal_model(tmp_path, "x.sid.h5"))
     assert str(run.value).endswith(str(info.value))
+
+
+def test_files_of_the_earlier_layout_still_read(tmp_path, monkeypatch):
+    # Before the checksummed layout: HDF5 "earliest" format, variable-length strings,
+    # no Fletcher-32. Such files (e.g. examples/engine/piston_rod.sid.h5) must still read.
+    import fembs_py.sid.h5 as h5mod
+
+    def vlen_attr(obj, key, value):
+        obj.attrs[key] = value
+
+    def vlen_strings(values):
+        return np.array([str(v) for v in values], dtype=h5py.string_dtype()).reshape(np.shape(values))
+
+    monkeypatch.setattr(h5mod, "LIBVER", ("earliest", "v110"))
+    monkeypatch.setattr(h5mod, "_set_str", vlen_attr)
+    monkeypatch.setattr(h5mod, "_strings", vlen_strings)
+    monkeypatch.setattr(h5mod, "_create",
+                        lambda g, name, data, **kw: g.create_dataset(name, data=data, **kw))
+    sid = synthetic_sid(2, nq=3)
+    path = tmp_path / "old.sid.h5"
+    write_sid(path, sid)
+    with h5py.File(path) as f:
+        assert f.id.get_create_plist().get_version()[0] == 0 and not f["body/Ke/m0"].fletcher32
+        assert h5py.check_string_dtype(f["refmod/ielastq"].dtype).length is None  # variable length
+    monkeypatch.undo()
+    back = read_sid(path)
+    assert_same_sid(sid, back)
+    assert back.provenance == sid.provenance and back.load_cases[0].node == sid.load_cases[0].node
+    np.testing.assert_array_equal(back.validation["frequency_full_hz"],
+                                  sid.validation["frequency_full_hz"])
