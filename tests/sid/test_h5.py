@@ -10,7 +10,7 @@ from fembs_py.sid import SIDFormatError
 from fembs_py.sid import h5 as sid_h5
 from fembs_py.sid import sid_fem
 from fembs_py.sid.io import read_sid, write_sid
-from sid_helpers import assert_same_sid, synthetic_sid
+from sid_helpers import assert_same_sid, modal_model, synthetic_sid
 
 
 def _assert_same_extras(a, b):
@@ -96,14 +96,17 @@ def test_layout_is_as_documented(tmp_path):
     path = tmp_path / "x.sid.h5"
     write_sid(path, synthetic_sid(0, nq=3))
     with h5py.File(path) as f:
-        assert f.attrs["format"] == "SID" and f.attrs["format_version"] == 1
+        assert f.attrs["format"] == b"SID" and f.attrs["format_version"] == 1
         assert f["body/Gr/m0"].shape == (3, 9) and f["body/Oe/m1"].shape == (3, 6, 3)
         assert f["body/Ke"].attrs["structure"] == 2
-        assert f["frame/0001"].attrs["name"] == "iface 1"
+        assert f["frame/0001"].attrs["name"].decode("utf-8") == "iface 1"
         assert f["frame/0001/phi/m0"].shape == (3, 3)
         assert f["surface/modes"].shape[0] == 3
         assert set(f["validation"]) == {"frequency_full_hz", "frequency_reduced_hz"}
-        assert f["provenance"].attrs["tool"] == "tests"
+        assert f["provenance"].attrs["tool"] == b"tests"
+        # checksums: Fletcher-32 on every dataset, the 1.10 format for the metadata
+        assert f["body/Ke/m0"].fletcher32 and f["surface/modes"].fletcher32
+        assert f.id.get_create_plist().get_version()[0] >= 2  # superblock with checksum
 
 
 def _edit(path, action):
@@ -233,3 +236,75 @@ def test_deleting_any_object_or_attribute_reads_or_raises_format_error(tmp_path)
     # only the optional groups (surface, load cases, provenance, validation and
     # their contents, node sigma) may go missing without an error
     assert outcomes["rejected"] > 3 * outcomes["read"] > 0
+
+
+@pytest.mark.parametrize("action, match", [
+    (lambda f: f["load_cases/0000/matrix"].__setitem__((0, 0), np.nan),
+     r"'load_cases/0000': load case 'force:tip:x': matrix has non-finite values \(first at row 1, "
+     r"column 1: nan\)"),
+    (lambda f: f["load_cases/0000"].attrs.__setitem__("kind", -7),
+     r"'load_cases/0000': load case 'force:tip:x': kind must be one of node_force, node_moment, "
+     r"centrifugal, acceleration, got '-7'"),
+    (lambda f: f["load_cases/0000"].attrs.__setitem__("node", "garbage"),
+     r"load case 'force:tip:x': no SID node 'garbage' to load"),
+    (lambda f: f["load_cases/0001"].attrs.__setitem__("component", 9),
+     r"'load_cases/0001': load case 'centrifugal:w1w2': component of a 'centrifugal' case must be "
+     r"an integer 0..5, got 9"),
+    (lambda f: f["frame/0000/AP/m0"].__setitem__((), np.zeros((3, 3))),
+     r"'frame/0000': node '\S+'.AP: the node orientation must be a rotation matrix"),
+])
+def test_bad_load_cases_and_orientations_are_rejected_when_read(tmp_path, action, match, capsys):
+    # These used to pass read_sid and `fembs info --check`; flexsim then failed at t = 0.
+    # The file is rewritten without checksums so that the edit is the only damage.
+    from cli.fembs import main
+
+    path = tmp_path / "x.sid.h5"
+    write_sid(path, synthetic_sid(0, nq=3))
+    with h5py.File(path, "a") as f:
+        for name in ("load_cases/0000/matrix", "frame/0000/AP/m0"):
+            data = f[name][()]
+            del f[name]
+            f.create_dataset(name, data=data)
+    _edit(path, action)
+    with pytest.raises(SIDFormatError, match=match) as info:
+        read_sid(path)
+    assert str(info.value).startswith(f"{path}: ")
+    assert main(["info", "--check", str(path)]) == 1
+    assert capsys.readouterr().err == f"fembs: error: {info.value}\n"
+    # flexsim stops at loading, naming the SID file, instead of failing at t = 0
+    from flexsim.errors import ModelFileError
+    from flexsim.model import load_model
+
+    with pytest.raises(ModelFileError, match=r"\[bodies.rod.sid\]: cannot read the SID file ") as run:
+        load_model(modal_model(tmp_path, "x.sid.h5"))
+    assert str(run.value).endswith(str(info.value))
+
+
+def test_files_of_the_earlier_layout_still_read(tmp_path, monkeypatch):
+    # Before the checksummed layout: HDF5 "earliest" format, variable-length strings,
+    # no Fletcher-32. Such files (e.g. examples/engine/piston_rod.sid.h5) must still read.
+    import fembs_py.sid.h5 as h5mod
+
+    def vlen_attr(obj, key, value):
+        obj.attrs[key] = value
+
+    def vlen_strings(values):
+        return np.array([str(v) for v in values], dtype=h5py.string_dtype()).reshape(np.shape(values))
+
+    monkeypatch.setattr(h5mod, "LIBVER", ("earliest", "v110"))
+    monkeypatch.setattr(h5mod, "_set_str", vlen_attr)
+    monkeypatch.setattr(h5mod, "_strings", vlen_strings)
+    monkeypatch.setattr(h5mod, "_create",
+                        lambda g, name, data, **kw: g.create_dataset(name, data=data, **kw))
+    sid = synthetic_sid(2, nq=3)
+    path = tmp_path / "old.sid.h5"
+    write_sid(path, sid)
+    with h5py.File(path) as f:
+        assert f.id.get_create_plist().get_version()[0] == 0 and not f["body/Ke/m0"].fletcher32
+        assert h5py.check_string_dtype(f["refmod/ielastq"].dtype).length is None  # variable length
+    monkeypatch.undo()
+    back = read_sid(path)
+    assert_same_sid(sid, back)
+    assert back.provenance == sid.provenance and back.load_cases[0].node == sid.load_cases[0].node
+    np.testing.assert_array_equal(back.validation["frequency_full_hz"],
+                                  sid.validation["frequency_full_hz"])

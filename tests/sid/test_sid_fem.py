@@ -147,8 +147,9 @@ def test_mode_grouped_gr_layout(tmp_path):
     gr_block = text[text.index("           Gr "):text.index("end Gr")]
     assert "m0( 1, 2)             =-2.12835032523D+00" in gr_block
     assert_same_sid(sid, read(path, gr_layout="mode"))
+    assert_same_sid(sid, read(path))  # detected
     # Read in the wrong dialect, the body breaks the J/Gr and Ge/Cr relations.
-    wrong = check_consistency(read(path))
+    wrong = check_consistency(read(path, gr_layout="axis"))
     assert wrong.row("J/Gr").passed is False and wrong.row("Ge/Cr").passed is False
     nq = 2
     assert mode_to_axis_columns(nq).tolist() == [0, 3, 1, 4, 2, 5]
@@ -335,3 +336,16 @@ def test_crlf_line_endings_and_line_numbers(tmp_path):
     path.write_bytes("\r\n".join(lines).encode())
     with pytest.raises(SIDFormatError, match=r"crlf\.sid_fem:5: refmod\.mass: expected a number"):
         read(path)
+
+
+def test_zero_orientation_is_rejected(tmp_path):
+    # example_3_ev writes node 3's AP as structure 4 (unit) without entries; changed to
+    # structure 0 the orientation becomes all zero, which used to be accepted.
+    lines = shared_file("example_3_ev.sid_fem").read_text().splitlines()
+    n = _index(lines, r"new node\s+=\s+3$")
+    a = _index(lines, r"^\s+AP\s*$", n)
+    s = _index(lines, r"structure\s+=\s+4", a)
+    lines[s] = lines[s].replace("4", "0")
+    err = _fails(tmp_path, lines, r"node '3'.AP: the node orientation must be a rotation matrix "
+                                  r"\(orthonormal within 1e-06, det \+1\); got max \|A\^T A - I\| = 1")
+    assert err.line == n + 1
