@@ -25,39 +25,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .kernels import _axpy, _cross, _mm, _mv, _vm
 from .kernels import expm3 as _expm
 
 POINT, DOT, PERP, ANGLE, SLIDE = 0, 1, 2, 3, 4
 
-
-@njit(cache=True, inline="always")
-def _cross(a, b):  # pragma: no cover - compiled
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+# Compile time: see flexsim.mbs.kernels. Every kernel here takes ``with_u`` as a run-time
+# bool handed down from its Python caller, so that each helper has one specialization.
 
 
-@njit(cache=True, inline="always")
-def _mv(A, x):  # pragma: no cover - compiled
-    """A (3, n) @ x (n,) by loops: numba's BLAS call costs more than the arithmetic here."""
-    out = np.zeros(3)
-    for i in range(3):
-        acc = 0.0
-        for k in range(A.shape[1]):
-            acc += A[i, k] * x[k]
-        out[i] = acc
-    return out
-
-
-@njit(cache=True, inline="always")
-def _mtv(A, x):  # pragma: no cover - compiled
-    """A (3, n).T @ x (3,)."""
-    n = A.shape[1]
-    out = np.zeros(n)
-    for k in range(n):
-        out[k] = A[0, k] * x[0] + A[1, k] * x[1] + A[2, k] * x[2]
-    return out
-
-
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _dot3(a, b):  # pragma: no cover - compiled
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
@@ -76,9 +53,10 @@ def _p1q(P1, nq, v):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _modal(FI, FM, i, which):  # pragma: no cover - compiled
+def _psi(FI, FM, i):  # pragma: no cover - compiled
+    """Psi (3, nq) of frame i: small rotation of the frame per mode."""
     nq = FI[i, 1]
-    o = FI[i, which]
+    o = FI[i, 6]
     return FM[o:o + 3 * nq].reshape(3, nq)
 
 
@@ -95,16 +73,19 @@ def _position(FI, FS, FM, i, x, R, q, u, with_u):  # pragma: no cover - compiled
     Phi = np.zeros((3, nq))
     qb = q[qo:qo + nq]
     if nq > 0:
-        Phi0 = _modal(FI, FM, i, 5)
+        o0 = FI[i, 5]
+        Phi0 = FM[o0:o0 + 3 * nq].reshape(3, nq)
         Phi = Phi0.copy()
-        s = s + _mv(Phi0, qb)
+        s = _axpy(s, 1.0, _mv(Phi0, qb))
         if FI[i, 7] >= 0:
             o = FI[i, 7]
             P1q = _p1q(FM[o:o + 3 * nq * nq], nq, qb)
-            s = s + 0.5 * _mv(P1q, qb)
-            Phi = Phi + P1q
+            s = _axpy(s, 0.5, _mv(P1q, qb))
+            for a in range(3):
+                for k in range(nq):
+                    Phi[a, k] += P1q[a, k]
     Rb = R[b]
-    p = x[b] + _mv(Rb, s)
+    p = _axpy(x[b], 1.0, _mv(Rb, s))
     pd = z
     pq = z
     if with_u:
@@ -117,12 +98,12 @@ def _position(FI, FS, FM, i, x, R, q, u, with_u):  # pragma: no cover - compiled
         if nq > 0:
             qd = u[vo + 6:vo + 6 + nq]
             ud = _mv(Phi, qd)
-            quad = quad + 2.0 * _cross(w, ud)
+            quad = _axpy(quad, 2.0, _cross(w, ud))
             if FI[i, 7] >= 0:
                 o = FI[i, 7]
-                quad = quad + _mv(_p1q(FM[o:o + 3 * nq * nq], nq, qd), qd)
-            rel = ws + ud
-        pd = v + _mv(Rb, rel)
+                quad = _axpy(quad, 1.0, _mv(_p1q(FM[o:o + 3 * nq * nq], nq, qd), qd))
+            rel = _axpy(ws, 1.0, ud)
+        pd = _axpy(v, 1.0, _mv(Rb, rel))
         pq = _mv(Rb, quad)
     return p, s, Phi, pd, pq
 
@@ -141,10 +122,11 @@ def _direction(FI, FS, FM, i, n, R, q, u, with_u):  # pragma: no cover - compile
     vo = FI[i, 3]
     elastic = FI[i, 4] != 0 and nq > 0
     a_b = a0
+    Psi = np.zeros((3, 0))
     if elastic:
-        Psi = _modal(FI, FM, i, 6)
+        Psi = _psi(FI, FM, i)
         qo = FI[i, 2]
-        a_b = a0 + _cross(_mv(Psi, q[qo:qo + nq]), a0)
+        a_b = _axpy(a0, 1.0, _cross(_mv(Psi, q[qo:qo + nq]), a0))
     Rb = R[b]
     a = _mv(Rb, a_b)
     ad = z
@@ -154,15 +136,15 @@ def _direction(FI, FS, FM, i, n, R, q, u, with_u):  # pragma: no cover - compile
         wa = _cross(w, a_b)
         if elastic:
             abd = _cross(_mv(Psi, u[vo + 6:vo + 6 + nq]), a0)
-            ad = _mv(Rb, wa + abd)
-            aq = _mv(Rb, _cross(w, wa) + 2.0 * _cross(w, abd))
+            ad = _mv(Rb, _axpy(wa, 1.0, abd))
+            aq = _mv(Rb, _axpy(_cross(w, wa), 2.0, _cross(w, abd)))
         else:
             ad = _mv(Rb, wa)
             aq = _mv(Rb, _cross(w, wa))
     return a, a_b, a0, ad, aq
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _dir_scalar(FI, FS, FM, i, n, R, q):  # pragma: no cover - compiled
     """Allocation-free :func:`_direction` without rates: ``(a0, a_b, a)`` as float tuples."""
     n0, n1, n2 = n[0], n[1], n[2]
@@ -194,7 +176,7 @@ def _dir_scalar(FI, FS, FM, i, n, R, q):  # pragma: no cover - compiled
     return (a0x, a0y, a0z), (bx, by, bz), (ax, ay, az)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _add_dir_row_scalar(B, r, vec, FI, FM, i, a_b, a0, R):  # pragma: no cover - compiled
     """Allocation-free :func:`_add_dir_row` (sign +1; vectors as float tuples)."""
     b = FI[i, 0]
@@ -216,6 +198,34 @@ def _add_dir_row_scalar(B, r, vec, FI, FM, i, a_b, a0, R):  # pragma: no cover -
         o = FI[i, 6]
         for k in range(nq):
             B[r, vo + 6 + k] += FM[o + k] * cx + FM[o + nq + k] * cy + FM[o + 2 * nq + k] * cz
+
+
+@njit(cache=True)
+def _frames(FI, FS, FM, x, R, q, u, with_u):  # pragma: no cover - compiled
+    """Every frame's ``(p, s, Phi, pd, pq)`` once per call (a frame serves several
+    primitives): arrays (nf, 3), (nf, 3), (nf, 3, max nq), (nf, 3), (nf, 3)."""
+    nf = FI.shape[0]
+    mq = 1
+    for i in range(nf):
+        mq = max(mq, FI[i, 1])
+    FP = np.zeros((nf, 3))
+    FSS = np.zeros((nf, 3))
+    FPHI = np.zeros((nf, 3, mq))
+    FPD = np.zeros((nf, 3))
+    FPQ = np.zeros((nf, 3))
+    for i in range(nf):
+        if with_u:
+            p_, s_, Phi_, pd_, pq_ = _position(FI, FS, FM, i, x, R, q, u, with_u)
+            for a in range(3):
+                FP[i, a] = p_[a]
+                FSS[i, a] = s_[a]
+                FPD[i, a] = pd_[a]
+                FPQ[i, a] = pq_[a]
+                for k in range(Phi_.shape[1]):
+                    FPHI[i, a, k] = Phi_[a, k]
+        else:
+            _position_into(FI, FS, FM, i, x, R, q, FP, FSS, FPHI)
+    return FP, FSS, FPHI, FPD, FPQ
 
 
 @njit(cache=True)
@@ -257,9 +267,10 @@ def _position_into(FI, FS, FM, i, x, R, q, FP, FSS, FPHI):  # pragma: no cover -
         FP[i, a] = x[b, a] + R[b, a, 0] * sx + R[b, a, 1] * sy + R[b, a, 2] * sz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _add_pos_row_scalar(B, r, sign, v0, v1, v2, FI, i, FSS, FPHI, R):  # pragma: no cover
-    """Allocation-free :func:`_add_pos_row` with s and Phi from the frame cache."""
+    """B[r] += sign * v^T dp/du of frame i, ``[v, s x R^T v, Phi^T R^T v]``, with s and Phi
+    from the frame cache."""
     b = FI[i, 0]
     if b < 0:
         return
@@ -285,14 +296,14 @@ def _add_pos_row(B, r, sign, vec, FI, FM, i, s, Phi, R):  # pragma: no cover - c
     if b < 0:
         return
     vo = FI[i, 3]
-    rv = _mtv(R[b], vec)
+    rv = _vm(vec, R[b])
     sr = _cross(s, rv)
     for k in range(3):
         B[r, vo + k] += sign * vec[k]
         B[r, vo + 3 + k] += sign * sr[k]
     nq = FI[i, 1]
     if nq > 0:
-        pr = _mtv(Phi, rv)
+        pr = _vm(rv, Phi)
         for k in range(nq):
             B[r, vo + 6 + k] += sign * pr[k]
 
@@ -304,13 +315,13 @@ def _add_dir_row(B, r, sign, vec, FI, FM, i, a_b, a0, R):  # pragma: no cover - 
     if b < 0:
         return
     vo = FI[i, 3]
-    rv = _mtv(R[b], vec)
+    rv = _vm(vec, R[b])
     ar = _cross(a_b, rv)
     for k in range(3):
         B[r, vo + 3 + k] += sign * ar[k]
     nq = FI[i, 1]
     if FI[i, 4] != 0 and nq > 0:
-        pr = _mtv(_modal(FI, FM, i, 6), _cross(a0, rv))
+        pr = _vm(_cross(a0, rv), _psi(FI, FM, i))
         for k in range(nq):
             B[r, vo + 6 + k] += sign * pr[k]
 
@@ -327,8 +338,8 @@ def _omega(FI, FM, i, R, u, with_u):  # pragma: no cover - compiled
     w = u[vo + 3:vo + 6]
     Rb = R[b]
     if nq > 0:
-        pq = _mv(_modal(FI, FM, i, 6), u[vo + 6:vo + 6 + nq])
-        return _mv(Rb, w + pq), _mv(Rb, _cross(w, pq))
+        pq = _mv(_psi(FI, FM, i), u[vo + 6:vo + 6 + nq])
+        return _mv(Rb, _axpy(w, 1.0, pq)), _mv(Rb, _cross(w, pq))
     return _mv(Rb, w), z
 
 
@@ -339,12 +350,12 @@ def _add_om_row(B, r, sign, vec, FI, FM, i, R):  # pragma: no cover - compiled
     if b < 0:
         return
     vo = FI[i, 3]
-    rv = _mtv(R[b], vec)
+    rv = _vm(vec, R[b])
     for k in range(3):
         B[r, vo + 3 + k] += sign * rv[k]
     nq = FI[i, 1]
     if nq > 0:
-        pr = _mtv(_modal(FI, FM, i, 6), rv)
+        pr = _vm(rv, _psi(FI, FM, i))
         for k in range(nq):
             B[r, vo + 6 + k] += sign * pr[k]
 
@@ -358,30 +369,31 @@ def _coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, G, r):  # pragm
     rate = 0.0
     quad = 0.0
     if kind == ANGLE:
-        u1 = _direction(FI, FS, FM, f1, V[3:6], R, q, u, False)[0]
-        u2 = _direction(FI, FS, FM, f1, V[6:9], R, q, u, False)[0]
-        bb = _direction(FI, FS, FM, f2, V[3:6], R, q, u, False)[0]
-        val = np.arctan2(_dot3(bb, u2), _dot3(bb, u1))
+        u1 = _dir_scalar(FI, FS, FM, f1, V[3:6], R, q)[2]
+        u2 = _dir_scalar(FI, FS, FM, f1, V[6:9], R, q)[2]
+        bb = _dir_scalar(FI, FS, FM, f2, V[3:6], R, q)[2]
+        val = np.arctan2(bb[0] * u2[0] + bb[1] * u2[1] + bb[2] * u2[2],
+                         bb[0] * u1[0] + bb[1] * u1[1] + bb[2] * u1[2])
         _add_om_row(G, r, -1.0, an, FI, FM, f1, R)
         _add_om_row(G, r, 1.0, an, FI, FM, f2, R)
         if with_u:
-            om1, wq1 = _omega(FI, FM, f1, R, u, True)
-            om2, wq2 = _omega(FI, FM, f2, R, u, True)
-            rel = om2 - om1
+            om1, wq1 = _omega(FI, FM, f1, R, u, with_u)
+            om2, wq2 = _omega(FI, FM, f2, R, u, with_u)
+            rel = _axpy(om2, -1.0, om1)
             rate = _dot3(an, rel)
-            quad = _dot3(nd, rel) + _dot3(an, wq2 - wq1)
+            quad = _dot3(nd, rel) + _dot3(an, _axpy(wq2, -1.0, wq1))
         return val, rate, quad
     p1, s1, Phi1, pd1, pq1 = _position(FI, FS, FM, f1, x, R, q, u, with_u)
     p2, s2, Phi2, pd2, pq2 = _position(FI, FS, FM, f2, x, R, q, u, with_u)
-    d = p2 - p1
+    d = _axpy(p2, -1.0, p1)
     val = _dot3(an, d)
     _add_pos_row(G, r, -1.0, an, FI, FM, f1, s1, Phi1, R)
     _add_dir_row(G, r, 1.0, d, FI, FM, f1, an_b, an0, R)
     _add_pos_row(G, r, 1.0, an, FI, FM, f2, s2, Phi2, R)
     if with_u:
-        dd = pd2 - pd1
+        dd = _axpy(pd2, -1.0, pd1)
         rate = _dot3(an, dd) + _dot3(d, nd)
-        quad = _dot3(an, pq2 - pq1) + 2.0 * _dot3(nd, dd) + _dot3(d, nqd)
+        quad = _dot3(an, _axpy(pq2, -1.0, pq1)) + 2.0 * _dot3(nd, dd) + _dot3(d, nqd)
     return val, rate, quad
 
 
@@ -395,33 +407,14 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
     rhs = np.zeros(nrows)
     npr = PI.shape[0]
     raw = np.zeros(npr)
-    # Frame positions once per call (a frame serves several primitives).
-    nf = FI.shape[0]
-    mq = 1
-    for i in range(nf):
-        mq = max(mq, FI[i, 1])
-    FP = np.zeros((nf, 3))
-    FSS = np.zeros((nf, 3))
-    FPHI = np.zeros((nf, 3, mq))
-    FPD = np.zeros((nf, 3))
-    FPQ = np.zeros((nf, 3))
-    for i in range(nf):
-        if with_u:
-            p_, s_, Phi_, pd_, pq_ = _position(FI, FS, FM, i, x, R, q, u, with_u)
-            FP[i] = p_
-            FSS[i] = s_
-            FPHI[i, :, :Phi_.shape[1]] = Phi_
-            FPD[i] = pd_
-            FPQ[i] = pq_
-        else:
-            _position_into(FI, FS, FM, i, x, R, q, FP, FSS, FPHI)
+    FP, FSS, FPHI, FPD, FPQ = _frames(FI, FS, FM, x, R, q, u, with_u)
     for k in range(npr):
         kind = PI[k, 0]
         r = PI[k, 1]
         f1 = PI[k, 2]
         f2 = PI[k, 3]
         V = PV[k]
-        if kind == POINT and not with_u:
+        if kind == POINT:
             for m in range(3):
                 phi[r + m] = FP[f2, m] - FP[f1, m]
                 v0 = 1.0 if m == 0 else 0.0
@@ -429,6 +422,8 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
                 v2 = 1.0 if m == 2 else 0.0
                 _add_pos_row_scalar(B, r + m, -1.0, v0, v1, v2, FI, f1, FSS, FPHI, R)
                 _add_pos_row_scalar(B, r + m, 1.0, v0, v1, v2, FI, f2, FSS, FPHI, R)
+                if with_u:
+                    rhs[r + m] = -(FPQ[f2, m] - FPQ[f1, m])
         elif kind == PERP and not with_u:
             u0, u_b, uu = _dir_scalar(FI, FS, FM, f1, V[0:3], R, q)
             d0 = FP[f2, 0] - FP[f1, 0]
@@ -438,18 +433,6 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
             _add_dir_row_scalar(B, r, (d0, d1, d2), FI, FM, f1, u_b, u0, R)
             _add_pos_row_scalar(B, r, -1.0, uu[0], uu[1], uu[2], FI, f1, FSS, FPHI, R)
             _add_pos_row_scalar(B, r, 1.0, uu[0], uu[1], uu[2], FI, f2, FSS, FPHI, R)
-        elif kind == POINT:
-            p1, s1, Phi1, pd1, pq1 = FP[f1], FSS[f1], FPHI[f1, :, :FI[f1, 1]], FPD[f1], FPQ[f1]
-            p2, s2, Phi2, pd2, pq2 = FP[f2], FSS[f2], FPHI[f2, :, :FI[f2, 1]], FPD[f2], FPQ[f2]
-            e = np.zeros(3)
-            for m in range(3):
-                phi[r + m] = p2[m] - p1[m]
-                e[:] = 0.0
-                e[m] = 1.0
-                _add_pos_row(B, r + m, -1.0, e, FI, FM, f1, s1, Phi1, R)
-                _add_pos_row(B, r + m, 1.0, e, FI, FM, f2, s2, Phi2, R)
-                if with_u:
-                    rhs[r + m] = -(pq2[m] - pq1[m])
         elif kind == DOT and not with_u:
             a0, a_b, a = _dir_scalar(FI, FS, FM, f1, V[0:3], R, q)
             b0, b_b, bv = _dir_scalar(FI, FS, FM, f2, V[3:6], R, q)
@@ -462,19 +445,16 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
             phi[r] = _dot3(a, bv)
             _add_dir_row(B, r, 1.0, bv, FI, FM, f1, a_b, a0, R)
             _add_dir_row(B, r, 1.0, a, FI, FM, f2, b_b, b0, R)
-            if with_u:
-                rhs[r] = -(_dot3(aq, bv) + 2.0 * _dot3(ad, bd) + _dot3(a, bq))
+            rhs[r] = -(_dot3(aq, bv) + 2.0 * _dot3(ad, bd) + _dot3(a, bq))
         elif kind == PERP:
             uu, u_b, u0, ud, uq = _direction(FI, FS, FM, f1, V[0:3], R, q, u, with_u)
-            p1, s1, Phi1, pd1, pq1 = FP[f1], FSS[f1], FPHI[f1, :, :FI[f1, 1]], FPD[f1], FPQ[f1]
-            p2, s2, Phi2, pd2, pq2 = FP[f2], FSS[f2], FPHI[f2, :, :FI[f2, 1]], FPD[f2], FPQ[f2]
-            d = p2 - p1
+            d = _axpy(FP[f2], -1.0, FP[f1])
             phi[r] = _dot3(d, uu)
             _add_dir_row(B, r, 1.0, d, FI, FM, f1, u_b, u0, R)
-            _add_pos_row(B, r, -1.0, uu, FI, FM, f1, s1, Phi1, R)
-            _add_pos_row(B, r, 1.0, uu, FI, FM, f2, s2, Phi2, R)
-            if with_u:
-                rhs[r] = -(_dot3(pq2 - pq1, uu) + 2.0 * _dot3(pd2 - pd1, ud) + _dot3(d, uq))
+            _add_pos_row_scalar(B, r, -1.0, uu[0], uu[1], uu[2], FI, f1, FSS, FPHI, R)
+            _add_pos_row_scalar(B, r, 1.0, uu[0], uu[1], uu[2], FI, f2, FSS, FPHI, R)
+            rhs[r] = -(_dot3(_axpy(FPQ[f2], -1.0, FPQ[f1]), uu)
+                       + 2.0 * _dot3(_axpy(FPD[f2], -1.0, FPD[f1]), ud) + _dot3(d, uq))
         else:
             val, rate, quad = _coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, B, r)
             raw[k] = val
@@ -489,11 +469,43 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
 
 
 @njit(cache=True)
-def joint_coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, nv, with_u):  # pragma: no cover
-    """``(raw value, G (nv,), rate, quad)`` of one angle or slide coordinate."""
-    G = np.zeros((1, nv))
-    val, rate, quad = _coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, G, 0)
-    return val, G[0], rate, quad
+def _coordinates(CI, CV, FI, FS, FM, x, R, q, u, nv, with_u):  # pragma: no cover - compiled
+    """Raw values, Jacobian rows (n, nv), rates and velocity-product terms of the first
+    coordinates ``CI`` int (n, 3): kind, frame 1, frame 2; ``CV`` (n, 9) their vectors."""
+    n = CI.shape[0]
+    vals = np.zeros(n)
+    rates = np.zeros(n)
+    quads = np.zeros(n)
+    G = np.zeros((n, nv))
+    for k in range(n):
+        v, rt, qd = _coordinate(CI[k, 0], CI[k, 1], CI[k, 2], CV[k], FI, FS, FM, x, R, q, u,
+                                with_u, G, k)
+        vals[k] = v
+        rates[k] = rt
+        quads[k] = qd
+    return vals, G, rates, quads
+
+
+_CI: dict = {}  # (kind, frame 1, frame 2) -> its (1, 3) row for _coordinates
+
+
+def joint_coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, nv, with_u):
+    """``(raw value, G (nv,), rate, quad)`` of one angle or slide coordinate (the compiled
+    kernel of :func:`joint_coordinates` on one row)."""
+    key = (kind, f1, f2)
+    CI = _CI.get(key)
+    if CI is None:
+        CI = _CI[key] = np.array((key,), dtype=np.int64)
+    vals, G, rates, quads = _coordinates(CI, V.reshape(1, 9), FI, FS, FM, x, R, q, u, nv,
+                                         bool(with_u))
+    return float(vals[0]), G[0], float(rates[0]), float(quads[0])
+
+
+def joint_coordinates(CI, CV, FI, FS, FM, x, R, q, u, nv):
+    """Raw values and rates of many first coordinates at once (``CI`` int (n, 3): kind,
+    frame 1, frame 2; ``CV`` (n, 9) their vectors); u must be given."""
+    vals, _, rates, _ = _coordinates(CI, CV, FI, FS, FM, x, R, q, u, nv, True)
+    return vals, rates
 
 
 @njit(cache=True)
@@ -507,20 +519,13 @@ def _frame_rotation(FI, FS, FM, i, R, q):  # pragma: no cover - compiled
     M = R[b].copy()
     if FI[i, 4] != 0 and nq > 0:
         qo = FI[i, 2]
-        th = _mv(_modal(FI, FM, i, 6), q[qo:qo + nq])
-        M = M @ _expm(th[0], th[1], th[2])
-    return M @ A0
+        th = _mv(_psi(FI, FM, i), q[qo:qo + nq])
+        M = _mm(M, _expm(th[0], th[1], th[2]))
+    return _mm(M, A0)
 
 
 @njit(cache=True)
-def reactions(JI, B, lam, FI, FS, FM, x, R, q, u):  # pragma: no cover - compiled
-    """Force [N] and moment [N m] of every joint on body 2 at frame 2, in frame-1 axes (nj, 6).
-
-    ``JI`` int (nj, 4): first row, end row, frame 1, frame 2; ``B`` the full constraint
-    Jacobian, ``lam`` the full multipliers (zeros on dropped rows). The reaction is
-    ``-J^T lam`` restricted to the rigid columns of the body of frame 2 (of frame 1, with
-    the sign turned, if frame 2 is on the world), moved to the frame origin.
-    """
+def _reactions(JI, B, lam, FI, FS, FM, x, R, q, u, with_u):  # pragma: no cover - compiled
     nj = JI.shape[0]
     out = np.zeros((nj, 6))
     for j in range(nj):
@@ -540,28 +545,24 @@ def reactions(JI, B, lam, FI, FS, FM, x, R, q, u):  # pragma: no cover - compile
             for m in range(3):
                 F[m] -= B[r, vo + m] * lam[r]
                 Mb[m] -= B[r, vo + 3 + m] * lam[r]
-        s = _position(FI, FS, FM, k, x, R, q, u, False)[1]
-        Mb = Mb - _cross(s, _mtv(R[b], F))
+        s = _position(FI, FS, FM, k, x, R, q, u, with_u)[1]
+        Mb = _axpy(Mb, -1.0, _cross(s, _vm(F, R[b])))
         Rf1 = _frame_rotation(FI, FS, FM, f1, R, q)
         Mw = _mv(R[b], Mb)
-        Fl = _mtv(Rf1, F)
-        Ml = _mtv(Rf1, Mw)
+        Fl = _vm(F, Rf1)
+        Ml = _vm(Mw, Rf1)
         for m in range(3):
             out[j, m] = sign * Fl[m]
             out[j, 3 + m] = sign * Ml[m]
     return out
 
 
-@njit(cache=True)
-def joint_coordinates(CI, CV, FI, FS, FM, x, R, q, u, nv):  # pragma: no cover - compiled
-    """Raw values and rates of many first coordinates at once (``CI`` int (n, 3): kind,
-    frame 1, frame 2; ``CV`` (n, 9) their vectors); u must be given."""
-    n = CI.shape[0]
-    vals = np.zeros(n)
-    rates = np.zeros(n)
-    G = np.zeros((1, nv))
-    for k in range(n):
-        v, r, _ = _coordinate(CI[k, 0], CI[k, 1], CI[k, 2], CV[k], FI, FS, FM, x, R, q, u, True, G, 0)
-        vals[k] = v
-        rates[k] = r
-    return vals, rates
+def reactions(JI, B, lam, FI, FS, FM, x, R, q, u):
+    """Force [N] and moment [N m] of every joint on body 2 at frame 2, in frame-1 axes (nj, 6).
+
+    ``JI`` int (nj, 4): first row, end row, frame 1, frame 2; ``B`` the full constraint
+    Jacobian, ``lam`` the full multipliers (zeros on dropped rows). The reaction is
+    ``-J^T lam`` restricted to the rigid columns of the body of frame 2 (of frame 1, with
+    the sign turned, if frame 2 is on the world), moved to the frame origin.
+    """
+    return _reactions(JI, B, lam, FI, FS, FM, x, R, q, u, u.shape[0] > 0)

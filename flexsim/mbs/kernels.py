@@ -1,9 +1,18 @@
-"""Compiled kernel of the generalized Newton-Euler equations of one body (numba).
+"""Compiled kernel of the generalized Newton-Euler equations of one body (numba), and the
+small compiled helpers every kernel of :mod:`flexsim.mbs` shares.
 
 The same arithmetic as the documented NumPy form in :meth:`flexsim.mbs.bodies.Body.equations_numpy`
 (kept as the reference the tests compare with); compiled because a body with 14 modes
 costs ~100 us per call in NumPy, almost all of it call overhead on small arrays.
 Absent first-order terms are passed as zero-size arrays.
+
+Compile time (the first run after an install pays it; numba caches the machine code): every
+helper is compiled once, for one set of argument types (C-contiguous float arrays, int64
+indices, run-time booleans, never literal constants, which numba would specialize on), and
+called, not inlined at the numba level (LLVM still inlines the small ones). No array
+expressions (``a + 2.0 * b`` on arrays), no ``np.cross``, no ``@``: each of those costs numba a
+separately compiled loop (and a broadcasting check with its error-message formatting); the
+helpers below do the same arithmetic in the same order.
 """
 
 from __future__ import annotations
@@ -12,7 +21,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _mv(A, x):  # pragma: no cover - compiled
     """A @ x by loops: numba's BLAS call costs more than the arithmetic at these sizes."""
     m, n = A.shape
@@ -25,7 +34,7 @@ def _mv(A, x):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _vm(x, A):  # pragma: no cover - compiled
     """x @ A (= A.T @ x) by loops."""
     m, n = A.shape
@@ -37,8 +46,9 @@ def _vm(x, A):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _mm(A, B):  # pragma: no cover - compiled
+    """A @ B by loops."""
     m, n = A.shape
     p = B.shape[1]
     out = np.zeros((m, p))
@@ -50,7 +60,42 @@ def _mm(A, B):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True)
+def _cross(a, b):  # pragma: no cover - compiled
+    """a x b of 3-vectors."""
+    out = np.empty(3)
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
+
+
+@njit(cache=True)
+def _axpy(a, c, b):  # pragma: no cover - compiled
+    """New array a + c b (1-D; c = 1 or -1 give a + b, a - b exactly)."""
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        out[i] = a[i] + c * b[i]
+    return out
+
+
+@njit(cache=True)
+def _acc(a, c, b):  # pragma: no cover - compiled
+    """a += c b in place (1-D)."""
+    for i in range(a.shape[0]):
+        a[i] += c * b[i]
+
+
+@njit(cache=True)
+def _acc2(A, c, b):  # pragma: no cover - compiled
+    """A += c b.reshape(A.shape) in place (A 2-D C-contiguous, b 1-D of A.size)."""
+    m, n = A.shape
+    for i in range(m):
+        for k in range(n):
+            A[i, k] += c * b[i * n + k]
+
+
+@njit(cache=True)
 def body_equations(m, md0, md1, J0, J1, Ct0, Ct1, Cr0, Cr1, Me, Ke, De, Grf, Gef, Oe0, Oe1,
                    ksigma, R, w, q, qd, g):  # pragma: no cover - compiled
     nq = q.shape[0]
@@ -60,14 +105,16 @@ def body_equations(m, md0, md1, J0, J1, Ct0, Ct1, Cr0, Cr1, Me, Ke, De, Grf, Gef
     gb = _vm(g, R)
     md = md0.copy()
     if md1.shape[0] > 0:
-        md += _mv(md1, q)
+        _acc(md, 1.0, _mv(md1, q))
+    Ct1q = np.zeros((0, 3))
+    Ct1qd = np.zeros((0, 3))
     if nq > 0 and Ct1.shape[0] > 0:
         Ct1q = _mv(Ct1, q).reshape(nq, 3)
         Ct1qd = _mv(Ct1, qd).reshape(nq, 3)
-        md += 0.5 * _vm(q, Ct1q)
+        _acc(md, 0.5, _vm(q, Ct1q))
     J = J0.copy()
     if J1.shape[0] > 0:
-        J += _mv(J1, q).reshape(3, 3)
+        _acc2(J, 1.0, _mv(J1, q))
     mdx = np.zeros((3, 3))
     mdx[0, 1] = -md[2]
     mdx[0, 2] = md[1]
@@ -77,22 +124,22 @@ def body_equations(m, md0, md1, J0, J1, Ct0, Ct1, Cr0, Cr1, Me, Ke, De, Grf, Gef
     mdx[2, 1] = md[0]
     for i in range(3):
         M[i, i] = m
-    RM = -_mm(R, mdx)
+    RM = _mm(R, mdx)
     for i in range(3):
         for k in range(3):
-            M[i, 3 + k] = RM[i, k]
-            M[3 + k, i] = RM[i, k]
+            M[i, 3 + k] = -RM[i, k]
+            M[3 + k, i] = -RM[i, k]
             M[3 + i, 3 + k] = J[i, k]
-    wxmd = np.cross(w, md)
-    ht = np.cross(w, wxmd)
-    hr = np.cross(w, _mv(J, w))
+    wxmd = _cross(w, md)
+    ht = _cross(w, wxmd)
+    hr = _cross(w, _mv(J, w))
     if nq > 0:
         Ct = Ct0.copy()
         if Ct1.shape[0] > 0:
-            Ct += Ct1q
+            _acc2(Ct, 1.0, Ct1q.reshape(3 * nq))
         Cr = Cr0.copy()
         if Cr1.shape[0] > 0:
-            Cr += _mv(Cr1, q).reshape(nq, 3)
+            _acc2(Cr, 1.0, _mv(Cr1, q))
         CtR = _mm(Ct, R.T.copy())
         for i in range(nq):
             for k in range(3):
@@ -102,23 +149,35 @@ def body_equations(m, md0, md1, J0, J1, Ct0, Ct1, Cr0, Cr1, Me, Ke, De, Grf, Gef
                 M[3 + k, 6 + i] = Cr[i, k]
             for k in range(nq):
                 M[6 + i, 6 + k] = Me[i, k]
-        ht = ht + 2.0 * np.cross(w, _vm(qd, Ct))
+        _acc(ht, 2.0, _cross(w, _vm(qd, Ct)))
         if Ct1.shape[0] > 0:
-            ht = ht + _vm(qd, Ct1qd)
-        hr = hr + _mv(_mv(Grf, qd).reshape(3, 3), w)
-        w6 = np.array([w[0] * w[0], w[1] * w[1], w[2] * w[2], w[0] * w[1], w[1] * w[2], w[0] * w[2]])
+            _acc(ht, 1.0, _vm(qd, Ct1qd))
+        _acc(hr, 1.0, _mv(_mv(Grf, qd).reshape(3, 3), w))
+        w6 = np.empty(6)
+        w6[0] = w[0] * w[0]
+        w6[1] = w[1] * w[1]
+        w6[2] = w[2] * w[2]
+        w6[3] = w[0] * w[1]
+        w6[4] = w[1] * w[2]
+        w6[5] = w[0] * w[2]
         Oe = Oe0.copy()
         if Oe1.shape[0] > 0:
-            Oe += _mv(Oe1, q).reshape(nq, 6)
-        he = _mv(_mv(Gef, qd).reshape(nq, 3), w) + _mv(Oe, w6)
-        fe = _mv(Ct, gb) - he - _mv(Ke, q) - _mv(De, qd) - ksigma
+            _acc2(Oe, 1.0, _mv(Oe1, q))
+        he = _mv(_mv(Gef, qd).reshape(nq, 3), w)
+        _acc(he, 1.0, _mv(Oe, w6))
+        a = _mv(Ct, gb)
+        Kq = _mv(Ke, q)
+        Dqd = _mv(De, qd)
         for i in range(nq):
-            f[6 + i] = fe[i]
-    ft = _mv(R, m * gb - ht)
-    fr = np.cross(md, gb) - hr
+            f[6 + i] = a[i] - he[i] - Kq[i] - Dqd[i] - ksigma[i]
+    gh = np.empty(3)
+    for i in range(3):
+        gh[i] = m * gb[i] - ht[i]
+    ft = _mv(R, gh)
+    fr = _cross(md, gb)
     for i in range(3):
         f[i] = ft[i]
-        f[3 + i] = fr[i]
+        f[3 + i] = fr[i] - hr[i]
     return M, f
 
 
@@ -170,17 +229,13 @@ def retract(x, R, q, delta, off, qoff, nqb):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _tangent(t, inverse):  # pragma: no cover - compiled
-    """Right tangent operator of SO(3), T(t) = I - (1 - cos a)/a^2 t~ + (a - sin a)/a^3 t~^2,
-    or its inverse I + 1/2 t~ + (1/a^2 - (1 + cos a)/(2 a sin a)) t~^2."""
+def _tangent_inverse(t):  # pragma: no cover - compiled
+    """Inverse of the right tangent operator of SO(3),
+    T(t)^-1 = I + 1/2 t~ + (1/a^2 - (1 + cos a)/(2 a sin a)) t~^2."""
     a2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2]
     a = np.sqrt(a2)
-    if inverse:
-        c1 = 0.5
-        c2 = 1.0 / 12.0 + a2 / 720.0 if a2 < 1e-6 else 1.0 / a2 - (1.0 + np.cos(a)) / (2.0 * a * np.sin(a))
-    else:
-        c1 = -(0.5 - a2 / 24.0) if a2 < 1e-6 else -(1.0 - np.cos(a)) / a2
-        c2 = 1.0 / 6.0 - a2 / 120.0 if a2 < 1e-6 else (a - np.sin(a)) / (a2 * a)
+    c1 = 0.5
+    c2 = 1.0 / 12.0 + a2 / 720.0 if a2 < 1e-6 else 1.0 / a2 - (1.0 + np.cos(a)) / (2.0 * a * np.sin(a))
     S = np.zeros((3, 3))
     S[0, 1] = -t[2]
     S[0, 2] = t[1]
@@ -188,7 +243,11 @@ def _tangent(t, inverse):  # pragma: no cover - compiled
     S[1, 2] = -t[0]
     S[2, 0] = -t[1]
     S[2, 1] = t[0]
-    T = np.eye(3) + c1 * S + c2 * _mm(S, S)
+    S2 = _mm(S, S)
+    T = np.empty((3, 3))
+    for i in range(3):
+        for k in range(3):
+            T[i, k] = ((1.0 if i == k else 0.0) + c1 * S[i, k]) + c2 * S2[i, k]
     return T
 
 
@@ -201,14 +260,19 @@ def hermite(D, u0, u1, a0, a1, h, s, off, nb):  # pragma: no cover - compiled
     v1 = u1.copy()
     for b in range(nb):
         o = off[b]
-        Ti = _tangent(D[o + 3:o + 6], True)
-        v1[o + 3:o + 6] = _mv(Ti, u1[o + 3:o + 6])
+        w1 = _mv(_tangent_inverse(D[o + 3:o + 6]), u1[o + 3:o + 6])
+        for i in range(3):
+            v1[o + 3 + i] = w1[i]
     s2 = s * s
     s3 = s2 * s
     h00 = 2.0 * s3 - 3.0 * s2 + 1.0
     h10 = s3 - 2.0 * s2 + s
     h01 = 3.0 * s2 - 2.0 * s3
     h11 = s3 - s2
-    d = h10 * h * u0 + h01 * D + h11 * h * v1
-    u = h00 * u0 + h10 * h * a0 + h01 * u1 + h11 * h * a1
+    n = D.shape[0]
+    d = np.empty(n)
+    u = np.empty(n)
+    for i in range(n):
+        d[i] = h10 * h * u0[i] + h01 * D[i] + h11 * h * v1[i]
+        u[i] = h00 * u0[i] + h10 * h * a0[i] + h01 * u1[i] + h11 * h * a1[i]
     return d, u
