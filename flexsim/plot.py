@@ -82,8 +82,15 @@ def plot_signals(results: Results | str | os.PathLike, output: str | os.PathLike
     series = [_series(results, n) for n in names]
     output = check_output_path(output if output is not None else default_plot_path(results.path), "plot (.png)")
 
-    fig = Figure(figsize=(8.0, 1.9 * len(series) + 0.8), layout="constrained")
+    # Fixed margins in inches, not matplotlib's constrained layout: that layout measures every
+    # tick label of every subplot and took half the plotting time (six signals: 1.43 -> 0.65
+    # CPU-s on a loaded 2-core machine). The y label sits left of tick labels up to ~9
+    # characters ("-1.25e-05").
+    height = 1.9 * len(series) + 0.8
+    fig = Figure(figsize=(8.0, height))
     FigureCanvasAgg(fig)
+    fig.subplots_adjust(left=0.95 / 8.0, right=1.0 - 0.15 / 8.0, bottom=0.5 / height,
+                        top=1.0 - 0.4 / height, hspace=0.2)
     axes = fig.subplots(len(series), 1, sharex=True, squeeze=False)[:, 0]
     for ax, (data, label, unit) in zip(axes, series):
         lines = ax.plot(results.time, data, lw=1.2)
