@@ -201,34 +201,6 @@ def _add_dir_row_scalar(B, r, vec, FI, FM, i, a_b, a0, R):  # pragma: no cover -
 
 
 @njit(cache=True)
-def _frames(FI, FS, FM, x, R, q, u, with_u):  # pragma: no cover - compiled
-    """Every frame's ``(p, s, Phi, pd, pq)`` once per call (a frame serves several
-    primitives): arrays (nf, 3), (nf, 3), (nf, 3, max nq), (nf, 3), (nf, 3)."""
-    nf = FI.shape[0]
-    mq = 1
-    for i in range(nf):
-        mq = max(mq, FI[i, 1])
-    FP = np.zeros((nf, 3))
-    FSS = np.zeros((nf, 3))
-    FPHI = np.zeros((nf, 3, mq))
-    FPD = np.zeros((nf, 3))
-    FPQ = np.zeros((nf, 3))
-    for i in range(nf):
-        if with_u:
-            p_, s_, Phi_, pd_, pq_ = _position(FI, FS, FM, i, x, R, q, u, with_u)
-            for a in range(3):
-                FP[i, a] = p_[a]
-                FSS[i, a] = s_[a]
-                FPD[i, a] = pd_[a]
-                FPQ[i, a] = pq_[a]
-                for k in range(Phi_.shape[1]):
-                    FPHI[i, a, k] = Phi_[a, k]
-        else:
-            _position_into(FI, FS, FM, i, x, R, q, FP, FSS, FPHI)
-    return FP, FSS, FPHI, FPD, FPQ
-
-
-@njit(cache=True)
 def _position_into(FI, FS, FM, i, x, R, q, FP, FSS, FPHI):  # pragma: no cover - compiled
     """Allocation-free :func:`_position` without rates into rows i of FP, FSS, FPHI."""
     b = FI[i, 0]
@@ -407,7 +379,28 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
     rhs = np.zeros(nrows)
     npr = PI.shape[0]
     raw = np.zeros(npr)
-    FP, FSS, FPHI, FPD, FPQ = _frames(FI, FS, FM, x, R, q, u, with_u)
+    # Frame positions once per call (a frame serves several primitives).
+    nf = FI.shape[0]
+    mq = 1
+    for i in range(nf):
+        mq = max(mq, FI[i, 1])
+    FP = np.zeros((nf, 3))
+    FSS = np.zeros((nf, 3))
+    FPHI = np.zeros((nf, 3, mq))
+    FPD = np.zeros((nf, 3))
+    FPQ = np.zeros((nf, 3))
+    for i in range(nf):
+        if with_u:
+            p_, s_, Phi_, pd_, pq_ = _position(FI, FS, FM, i, x, R, q, u, with_u)
+            for a in range(3):
+                FP[i, a] = p_[a]
+                FSS[i, a] = s_[a]
+                FPD[i, a] = pd_[a]
+                FPQ[i, a] = pq_[a]
+                for j in range(Phi_.shape[1]):
+                    FPHI[i, a, j] = Phi_[a, j]
+        else:
+            _position_into(FI, FS, FM, i, x, R, q, FP, FSS, FPHI)
     for k in range(npr):
         kind = PI[k, 0]
         r = PI[k, 1]
