@@ -1,0 +1,189 @@
+"""Speed as the user feels it (issue 16): the first run after an install, a warm run by stage,
+and the slider crank's integration, for this checkout and, with ``--before REV``, for an
+earlier commit of the same repository run side by side.
+
+Usage::
+
+    python benchmarks/startup.py                 # this checkout only
+    python benchmarks/startup.py --before df22dec --repeats 3
+
+Every measurement is a separate ``python -m cli.flexsim run examples/slider_crank/model.toml``
+process (``PYTHONPATH`` set to the source tree measured). "Cold" gives it a new, empty
+``NUMBA_CACHE_DIR``, so numba compiles every kernel; "warm" reuses the cache the cold run
+filled. CPU time is the child's user + system time (``os.wait4``): the machine may be shared,
+and CPU time is what other jobs disturb least; wall time is printed beside it. The compile
+cost is cold CPU minus the median warm CPU. The stage split of a warm run comes from a child
+that does the CLI's work step by step (``--stages``, used internally). Prints Markdown rows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from io import BytesIO
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL = "examples/slider_crank/model.toml"
+
+
+def machine() -> str:
+    """One line: the machine (``flexsim.studies.output.machine_info``), numba, load, date."""
+    from flexsim.studies.output import machine_info
+
+    try:
+        import numba
+
+        nb = numba.__version__
+    except ImportError:  # pragma: no cover - numba is a dependency
+        nb = "?"
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    return (f"{machine_info()}, numba {nb}, load average {load}, "
+            f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
+
+
+def _child(args: list[str], src: Path, cache: Path) -> tuple[float, float, str]:
+    """Run ``python ARGS`` with PYTHONPATH=src and NUMBA_CACHE_DIR=cache: (wall s, CPU s, stdout)."""
+    env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(cache), MPLBACKEND="Agg")
+    t0 = time.perf_counter()
+    p = subprocess.Popen([sys.executable, *args], cwd=src, env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    _, status, ru = os.wait4(p.pid, 0)
+    wall = time.perf_counter() - t0
+    out = p.stdout.read()
+    err = p.stderr.read()
+    p.stdout.close()
+    p.stderr.close()
+    p.returncode = os.waitstatus_to_exitcode(status)
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)} in {src} failed ({p.returncode}):\n{err[-2000:]}")
+    return wall, ru.ru_utime + ru.ru_stime, out
+
+
+def _stats_cpu(results: Path) -> tuple[float, int]:
+    """(cpu_time, steps) of a results file's /stats, read with h5py directly."""
+    import h5py
+
+    with h5py.File(results, "r") as f:
+        st = f["stats"].attrs
+        return float(st["cpu_time"]), int(st["steps"])
+
+
+def stages(model: str, out: str) -> dict:
+    """The CLI's work step by step in this process: CPU seconds per stage (JSON to stdout)."""
+    t = time.process_time
+    marks = {"start": t()}
+    import flexsim
+    import cli.flexsim_run  # noqa: F401  (what `flexsim run` imports)
+
+    marks["cli imports"] = t()  # light: numpy, h5py, scipy come with flexsim.load
+    m = flexsim.load(model)
+    marks["flexsim.load (with its imports)"] = t()
+    from flexsim.build import build_system
+
+    system = build_system(m.spec)
+    marks["build_system"] = t()
+    system.warm_up()
+    marks["numba cache load"] = t()
+    res = m.run(out, plot=False)
+    marks["run (build, integrate, write)"] = t()
+    if m.spec.outputs.plot and m.spec.outputs.signals:
+        from flexsim.plot import plot_signals
+
+        plot_signals(res.results_path)
+    marks["plot"] = t()
+    keys = list(marks)
+    d = {k: marks[k] - marks[p] for p, k in zip(keys, keys[1:])}
+    d["/stats cpu_time"] = float(res.stats.cpu_time)
+    d["steps"] = int(res.stats.steps)
+    return d
+
+
+def measure(src: Path, repeats: int, work: Path, label: str) -> dict:
+    """Cold, warm and stage numbers of the source tree ``src``."""
+    cache = work / f"numba-{label}"
+    run = ["-m", "cli.flexsim", "run", MODEL]
+    cold_wall, cold_cpu, _ = _child(run + ["-o", str(work / f"{label}-cold.h5")], src, cache)
+    warm = [_child(run + ["-o", str(work / f"{label}-warm{k}.h5")], src, cache) for k in range(repeats)]
+    integ = [_stats_cpu(work / f"{label}-warm{k}.h5") for k in range(repeats)]
+    st = []
+    for k in range(repeats):
+        _, _, out = _child([str(Path(__file__).resolve()), "--stages", MODEL,
+                            str(work / f"{label}-stages.h5")], src, cache)
+        st.append(json.loads(out.strip().splitlines()[-1]))
+        integ.append((st[-1]["/stats cpu_time"], st[-1]["steps"]))
+    stage = {k: min(s[k] for s in st) for k in st[0]}
+    return dict(cold_wall=cold_wall, cold_cpu=cold_cpu,
+                warm_wall=statistics.median(w for w, _, _ in warm),
+                warm_cpu=statistics.median(c for _, c, _ in warm),
+                warm_cpu_min=min(c for _, c, _ in warm),
+                integ_cpu=min(c for c, _ in integ), integ_cpu_max=max(c for c, _ in integ),
+                steps=integ[0][1], stage=stage)
+
+
+def export(rev: str, dest: Path) -> Path:
+    """The tree of commit ``rev`` of this repository, unpacked into ``dest``."""
+    data = subprocess.run(["git", "-C", str(ROOT), "archive", rev], check=True,
+                          capture_output=True).stdout
+    with tarfile.open(fileobj=BytesIO(data)) as tar:
+        tar.extractall(dest, filter="data")
+    return dest
+
+
+def rows(r: dict) -> list[tuple[str, str]]:
+    s = r["stage"]
+    split = ", ".join(f"{k} {v:.2f}" for k, v in s.items() if k not in ("/stats cpu_time", "steps"))
+    return [
+        ("first `flexsim run` of the slider crank, empty numba cache",
+         f"{r['cold_wall']:.1f} s wall, {r['cold_cpu']:.1f} CPU-s, "
+         f"{r['cold_cpu'] - r['warm_cpu']:.1f} CPU-s of it compiling"),
+        ("the same run warm (median)",
+         f"{r['warm_wall']:.2f} s wall, {r['warm_cpu']:.2f} CPU-s (stages, CPU-s: {split})"),
+        ("slider crank integration, `/stats` cpu_time (best, worst)",
+         f"{r['integ_cpu']:.2f}-{r['integ_cpu_max']:.2f} CPU-s, {r['steps']} steps, "
+         f"{1e3 * r['integ_cpu'] / r['steps']:.2f} ms/step"),
+    ]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--before", help="git revision to measure beside this checkout")
+    ap.add_argument("--repeats", type=int, default=3, help="warm runs per tree (default 3)")
+    ap.add_argument("--stages", nargs=2, metavar=("MODEL", "OUT"), help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.stages:
+        print(json.dumps(stages(*a.stages)))
+        return 0
+    print(f"Machine: {machine()}\n")
+    with tempfile.TemporaryDirectory(prefix="flexsim-startup-") as tmp:
+        work = Path(tmp)
+        results = {}
+        if a.before:
+            src = export(a.before, work / "before")
+            results["before"] = measure(src, a.repeats, work, "before")
+        results["after"] = measure(ROOT, a.repeats, work, "after")
+    cols = list(results)
+    print("| what | " + " | ".join(cols) + (" | ratio |" if len(cols) == 2 else " |"))
+    print("|---" * (len(cols) + 1 + (len(cols) == 2)) + "|")
+    table = {c: rows(results[c]) for c in cols}
+    keys = ("cold_cpu", "warm_cpu", "integ_cpu")
+    for i, (what, _) in enumerate(table[cols[-1]]):
+        line = f"| {what} | " + " | ".join(table[c][i][1] for c in cols)
+        if len(cols) == 2:
+            line += f" | {results['before'][keys[i]] / results['after'][keys[i]]:.1f} (CPU)"
+        print(line + " |")
+    print("| `fembs reduce` 67k-DOF tet10 bar, 12 modes | not measured here: "
+          "`benchmarks/reduce.py` |" + (" |" * (len(cols) == 2)) + (" |" * (len(cols) - 1)))
+    print("\n" + json.dumps(results, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
