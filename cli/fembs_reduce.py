@@ -15,14 +15,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("mesh", help="mesh file: .msh (gmsh 2.2/4.x), .inp (Abaqus), .bdf (Nastran)")
     p.add_argument("-o", "--output", help="SID file to write (default: MESH with .sid.h5 beside it)")
     p.add_argument("--material", help="material for every element: steel|aluminium|titanium or E,NU,RHO "
-                   "(SI); default: the mesh's 'material:<name>' groups")
+                   "(in --units); default: the deck's sections/MAT1, else the mesh's 'material:<name>' groups")
+    p.add_argument("--units", default="m-kg-s", choices=["m-kg-s", "mm-t-s", "mm-kg-ms"],
+                   help="unit system of the mesh file, converted to SI at import (default m-kg-s); the SID is SI")
     sel = p.add_mutually_exclusive_group()
     sel.add_argument("--modes", type=int, help="number of elastic modes to keep (default 10)")
     sel.add_argument("--fmax", type=float, help="keep every elastic mode up to this frequency [Hz]")
     p.add_argument("--frame", default="free",
                    help="'free' (free-free modes, mean axes; default) or an interface name (clamped there)")
-    p.add_argument("--coupling", default="rbe2", choices=["rbe2", "rbe3"],
-                   help="interface coupling: rigid spider (rbe2, default) or distributing (rbe3)")
+    p.add_argument("--coupling", action="append", default=[], metavar="[INTERFACE=]rbe2|rbe3",
+                   help="interface coupling: rigid spider (rbe2, default) or distributing (rbe3); bare: the "
+                   "default for interfaces without a deck coupling; INTERFACE=KIND for one (repeatable)")
     p.add_argument("--order", type=int, choices=[1, 2], help="element order: 1 tet4, 2 tet10 (default: the mesh's)")
     p.add_argument("--format", choices=["h5", "sid_fem"], help="output format (default from -o, else h5)")
     p.add_argument("--damping", type=float, default=0.0, help="modal damping ratio zeta for De (default 0)")
@@ -93,7 +96,11 @@ def run(args) -> int:
     out = _output(args)
     _check_numbers(args)
     modes = None if args.fmax is not None else (DEFAULT_MODES if args.modes is None else args.modes)
-    opts = ReductionOptions(modes=modes, fmax=args.fmax, frame=args.frame, coupling=args.coupling,
+    from fembs_py.reduction.coupling import parse_coupling_spec
+
+    coupling = ",".join(args.coupling) or "rbe2"
+    parse_coupling_spec(coupling)  # a bad --coupling fails before any work
+    opts = ReductionOptions(modes=modes, fmax=args.fmax, frame=args.frame, coupling=coupling,
                             n_fixed=args.fixed_modes)
     t0 = time.perf_counter()
     tty = sys.stderr.isatty()
@@ -105,13 +112,15 @@ def run(args) -> int:
     res = run_reduce(args.mesh, material=args.material, order=args.order, options=opts, damping=args.damping,
                      output_nodes=args.nodes, validate=not args.no_validate, surface=not args.no_surface,
                      output=out, progress=progress, frm=args.frm, frm_shift=args.frm_shift,
-                     cutoff=args.cutoff, geometric_stiffness=args.geometric_stiffness)
+                     cutoff=args.cutoff, geometric_stiffness=args.geometric_stiffness, units=args.units)
     total = time.perf_counter() - t0
     red = res.reduction
     mesh = red.fe.mesh
     print(f"fembs reduce: {args.mesh} -> {out}")
     print(f"  mesh      {mesh.n_nodes} nodes, {mesh.n_elements} tet{10 if mesh.order == 2 else 4}, "
-          f"{red.fe.n_dofs} DOFs, mass {res.sid.mass:.6g} kg")
+          f"{red.fe.n_dofs} DOFs, mass {res.sid.mass:.6g} kg"
+          + (f", {mesh.n_reoriented} element(s) reoriented" if mesh.n_reoriented else "")
+          + ("" if args.units == "m-kg-s" else f" (read in {args.units}, SI here)"))
     print(f"  coupling  {red.coupling.kind}, interfaces " + ", ".join(i.name for i in red.coupling.interfaces))
     print(f"  frame     {red.frame}; CB basis {red.coupling.n_boundary} constraint + "
           f"{len(red.cb.fixed_frequencies)} interior vectors")

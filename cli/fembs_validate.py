@@ -79,7 +79,7 @@ def run(args) -> int:
     prov = dict(sid.provenance)
     coupling = args.coupling or prov.get("coupling", "rbe2")
     frame = args.frame or prov.get("frame", "free")
-    mesh = read_mesh(args.mesh)
+    mesh = read_mesh(args.mesh, prov.get("units", "m-kg-s"))  # the units fembs reduce read it in
     _warn_other_mesh(args.mesh, args.sid, prov)
     order = int(prov["element_order"]) if prov.get("element_order", "").isdigit() else None
     fe = build_fe_model(mesh, args.material, order)

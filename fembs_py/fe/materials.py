@@ -66,3 +66,20 @@ def parse_material(spec: str | Material) -> Material:
         return Material(text, E, nu, rho)
     raise MaterialError(f"unknown material {text!r}; expected one of {sorted(MATERIALS)} or E,NU,RHO in SI "
                         "(e.g. 210e9,0.3,7850)")
+
+
+def material_in_units(spec: str | Material | None, stress: float, density: float) -> str | Material | None:
+    """``spec`` with ``E,NU,RHO`` numbers read in a deck's units (``stress`` [Pa] and ``density``
+    [kg/m^3] per unit, see :func:`fembs_py.mesh.read.unit_factors`); table names stay SI.
+
+    Raises
+    ------
+    MaterialError
+        Malformed numbers.
+    """
+    if spec is None or isinstance(spec, Material) or (stress == 1.0 and density == 1.0):
+        return spec
+    m = parse_material(spec)
+    if m.name.lower() in MATERIALS or str(spec).strip().lower() in _ALIASES:
+        return m
+    return Material(str(spec).strip(), m.E * stress, m.nu, m.rho * density)

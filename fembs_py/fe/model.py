@@ -98,7 +98,9 @@ def build_fe_model(mesh: SolidMesh, material: str | Material | None = None, orde
                 raise MaterialError(f"{mesh.source}: Nastran property {name[3:]} ({name!r}) has no PSOLID -> MAT1 "
                                     "card chain with E, NU and RHO; give --material NAME|E,NU,RHO")
         try:
-            mats = tuple(parse_material(name) for name in mesh.material_names)
+            # deck materials (*MATERIAL, MAT1; SI after import) first, then the table
+            mats = tuple(Material(name, *mesh.material_values[name]) if name in mesh.material_values
+                         else parse_material(name) for name in mesh.material_names)
         except MaterialError as exc:
             raise MaterialError(f"{mesh.source}: material group: {exc}; give --material NAME|E,NU,RHO") from None
         mat_index = mesh.materials
@@ -113,4 +115,7 @@ def build_fe_model(mesh: SolidMesh, material: str | Material | None = None, orde
         raise MeshError(f"{mesh.source}: {len(bad)} element(s) with a non-positive Jacobian inside "
                         f"(distorted curved tet10): ids {ids}")
     log.info("assembled %d DOFs, %d elements, mass %.6g kg", 3 * mesh.n_nodes, mesh.n_elements, m.sum())
+    if not 1e-5 <= m.sum() <= 1e7:  # 10 mg .. 10,000 t: outside, the units are likely wrong
+        log.warning("%s: the part's mass is %.4g kg (read in %s): that looks like another unit system; "
+                    "check --units and --material", mesh.source, m.sum(), mesh.units)
     return FEModel(mesh, mats, K, m, lam, mu, rho)

@@ -1,11 +1,12 @@
 """The solid mesh data model handed from the readers to the FE model.
 
-Units: metres. Node indices are 0-based positions in ``points``; ``node_ids``
+Units: SI (metres; readers convert other unit systems at import). Node indices are 0-based positions in ``points``; ``node_ids``
 keeps the file's own numbers for messages and SID node names.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Mapping
 
@@ -49,6 +50,23 @@ class SolidMesh:
         The file's element numbers, shape (e,).
     source
         Path or description of where the mesh came from.
+    material_values
+        Material name -> (E [Pa], nu [-], rho [kg/m^3]) defined in the deck (Abaqus
+        ``*MATERIAL``, Nastran ``MAT1``); names without an entry are looked up in the table.
+    interface_masters
+        Interface name -> master (reference node) position [m] from a deck coupling
+        (RBE2/RBE3, ``*COUPLING``); missing: the area-weighted patch centre.
+    interface_kinds
+        Interface name -> ``"rbe2"`` or ``"rbe3"`` from the deck; missing: the default.
+    interface_weights
+        Interface name -> weight per patch node (aligned with ``interfaces[name]``), e.g.
+        RBE3 weights; missing: nodal areas.
+    interface_off_solid
+        Interface name -> number of its group's nodes that no tetrahedron uses (for messages).
+    n_reoriented
+        Number of elements whose node order was mirrored at import (negative orientation).
+    units
+        Unit system of the file (``m-kg-s``, ``mm-t-s``, ``mm-kg-ms``); values here are SI.
     """
 
     points: np.ndarray
@@ -60,6 +78,13 @@ class SolidMesh:
     node_ids: np.ndarray | None = None
     element_ids: np.ndarray | None = None
     source: str = ""
+    material_values: Mapping[str, tuple[float, float, float]] = field(default_factory=dict)
+    interface_masters: Mapping[str, np.ndarray] = field(default_factory=dict)
+    interface_kinds: Mapping[str, str] = field(default_factory=dict)
+    interface_weights: Mapping[str, np.ndarray] = field(default_factory=dict)
+    interface_off_solid: Mapping[str, int] = field(default_factory=dict)
+    n_reoriented: int = 0
+    units: str = "m-kg-s"
 
     def __post_init__(self) -> None:
         pts = np.ascontiguousarray(self.points, dtype=float)
@@ -68,8 +93,17 @@ class SolidMesh:
         object.__setattr__(self, "tets", tets)
         object.__setattr__(self, "materials", np.asarray(self.materials, dtype=np.int64))
         object.__setattr__(self, "material_names", tuple(self.material_names))
-        object.__setattr__(self, "interfaces",
-                           {k: np.unique(np.asarray(v, dtype=np.int64)) for k, v in self.interfaces.items()})
+        ifaces, weights = {}, {}
+        for k, v in self.interfaces.items():
+            v = np.asarray(v, dtype=np.int64)
+            ifaces[k], first = np.unique(v, return_index=True)
+            if k in self.interface_weights:
+                w = np.asarray(self.interface_weights[k], dtype=float)
+                weights[k] = w if len(w) == len(ifaces[k]) and np.array_equal(v, ifaces[k]) else w[first]
+        object.__setattr__(self, "interfaces", ifaces)
+        object.__setattr__(self, "interface_weights", weights)
+        object.__setattr__(self, "interface_masters",
+                           {k: np.asarray(v, dtype=float) for k, v in self.interface_masters.items()})
         object.__setattr__(self, "interface_faces",
                            {k: np.asarray(v, dtype=np.int64) for k, v in self.interface_faces.items()})
         if self.node_ids is None:
@@ -108,9 +142,11 @@ class SolidMesh:
         new = np.full(self.n_nodes, -1, dtype=np.int64)
         new[used] = np.arange(len(used))
         ifaces = {k: new[v][new[v] >= 0] for k, v in self.interfaces.items()}
+        weights = {k: w[new[self.interfaces[k]] >= 0] for k, w in self.interface_weights.items()}
         faces = {k: new[v] for k, v in self.interface_faces.items()}
-        return SolidMesh(self.points[used], new[tets], self.materials, self.material_names,
-                         ifaces, faces, self.node_ids[used], self.element_ids, self.source)
+        return dataclasses.replace(self, points=self.points[used], tets=new[tets], interfaces=ifaces,
+                                   interface_faces=faces, node_ids=self.node_ids[used],
+                                   interface_weights=weights)
 
     def to_quadratic(self) -> "SolidMesh":
         """The tet10 mesh with straight-edged mid-edge nodes added after the existing nodes.
@@ -127,14 +163,17 @@ class SolidMesh:
         tets = np.concatenate([self.tets, n0 + inv.reshape(-1, 6)], axis=1)
         ifaces = {}
         for k, v in self.interfaces.items():
+            if k in self.interface_weights:  # a deck coupling lists exactly its grids
+                ifaces[k] = v
+                continue
             inside = np.zeros(n0, dtype=bool)
             inside[v] = True
             extra = n0 + np.nonzero(inside[uniq[:, 0]] & inside[uniq[:, 1]])[0]
             ifaces[k] = np.concatenate([v, extra])
         start = int(self.node_ids.max()) + 1 if n0 else 1
         ids = np.concatenate([self.node_ids, np.arange(start, start + len(uniq))])
-        return SolidMesh(np.vstack([self.points, mids]), tets, self.materials, self.material_names,
-                         ifaces, self.interface_faces, ids, self.element_ids, self.source)
+        return dataclasses.replace(self, points=np.vstack([self.points, mids]), tets=tets,
+                                   interfaces=ifaces, node_ids=ids)
 
     def summary(self) -> str:
         return (f"{self.n_nodes} nodes, {self.n_elements} tet{4 if self.order == 1 else 10} "

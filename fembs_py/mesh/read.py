@@ -1,10 +1,12 @@
-"""Mesh readers: gmsh ``.msh`` (2.2 and 4.x), Abaqus ``.inp``, Nastran ``.bdf``/``.nas``.
+"""Mesh readers: gmsh ``.msh`` (2.2 and 4.x, via meshio), Abaqus ``.inp`` and Nastran
+``.bdf``/``.nas`` (own parsers, :mod:`fembs_py.mesh.decks`), all converted to SI.
 
-All go through meshio. Groups carry meaning:
+Materials: Abaqus ``*SOLID SECTION`` -> ``*MATERIAL`` and Nastran ``PSOLID`` -> ``MAT1`` give
+E, nu, rho (``SolidMesh.material_values``); without them, volume groups / element sets
+``material:<name>`` (also ``material_<name>``) name a table material; Nastran elements
+without a MAT1 chain get ``pid<N>``. Interfaces: deck couplings (Nastran ``RBE2``/``RBE3``,
+Abaqus ``*COUPLING``) with their reference node and type, and
 
-- volume groups / element sets ``material:<name>`` (also ``material_<name>``) name
-  the material of their elements; Nastran elements get ``pid<N>`` from their
-  property id;
 - surface groups ``interface:<name>`` (gmsh) and node sets ``interface:<name>`` /
   ``interface_<name>`` (Abaqus) or ``SET1`` cards (Nastran, named ``set<id>`` or
   by a ``$HMNAME SETS`` comment) mark interface patches. Without any prefixed
@@ -15,6 +17,7 @@ Nodes not used by any tetrahedron are dropped and the rest renumbered.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import re
 from pathlib import Path
@@ -22,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError
+from .check import orient_elements
 from .model import SolidMesh
 
 log = logging.getLogger(__name__)
@@ -41,21 +45,43 @@ def _split_name(name: str) -> tuple[str, str]:
     return "", name.strip()
 
 
-def read_mesh(path: str | Path) -> SolidMesh:
-    """Read a solid tetrahedron mesh with its material and interface groups.
+#: Unit systems of a mesh file: name -> (length, mass, time) of one file unit in m, kg, s.
+UNITS = {"m-kg-s": (1.0, 1.0, 1.0), "mm-t-s": (1e-3, 1e3, 1.0), "mm-kg-ms": (1e-3, 1.0, 1e-3)}
+
+
+def unit_factors(units: str) -> tuple[float, float, float]:
+    """SI factors (length [m], stress [Pa], density [kg/m^3]) of one unit of ``units``.
+
+    Raises
+    ------
+    MeshError
+        Unknown unit system.
+    """
+    if units not in UNITS:
+        raise MeshError(f"unknown unit system {units!r}; expected one of {list(UNITS)}")
+    L, M, T = UNITS[units]
+    return L, M / (L * T * T), M / L ** 3
+
+
+def read_mesh(path: str | Path, units: str = "m-kg-s") -> SolidMesh:
+    """Read a solid tetrahedron mesh with its material and interface groups, in SI.
 
     Parameters
     ----------
     path
         ``.msh`` (gmsh 2.2 or 4.x), ``.inp`` (Abaqus), ``.bdf``/``.nas``/``.dat`` (Nastran).
+    units
+        Unit system of the file (``m-kg-s``, ``mm-t-s``, ``mm-kg-ms``): coordinates and deck
+        materials are converted to SI here. Negatively oriented elements are reoriented
+        (``SolidMesh.n_reoriented``).
 
     Raises
     ------
     MeshError
-        Unreadable file, no tetrahedra, or mixed tet4/tet10.
+        Unreadable, truncated or malformed file (with the section or line), no tetrahedra,
+        mixed tet4/tet10.
     """
-    import meshio
-
+    L, _, _ = unit_factors(units)
     path = Path(path)
     if path.is_dir():
         raise MeshError(f"{path}: is a directory; expected a mesh file (.msh, .inp or .bdf)")
@@ -68,23 +94,104 @@ def read_mesh(path: str | Path) -> SolidMesh:
         raise MeshError(f"{path}: unknown mesh format {suffix!r}; expected .msh, .inp or .bdf")
     if path.stat().st_size == 0:
         raise MeshError(f"{path}: empty file; expected a mesh in {fmt} format")
-    reader = {"gmsh": meshio.gmsh.read, "abaqus": meshio.abaqus.read, "nastran": meshio.nastran.read}[fmt]
-    try:
-        # the format modules directly: meshio.read() would sys.exit on a ReadError
-        m = reader(str(path))
-    except KeyError as exc:  # meshio looks node ids up in a dict
-        key = exc.args[0] if exc.args else "?"
-        key = int(key) if isinstance(key, (int, np.integer)) else repr(key)
-        raise MeshError(f"{path}: cannot read as {fmt} mesh: it refers to node or set id {key}, "
-                        "which the file does not define") from None
-    except Exception as exc:  # meshio raises many types (ReadError, ValueError, ...)
-        raise MeshError(f"{path}: cannot read as {fmt} mesh ({type(exc).__name__}: {exc})") from None
     if fmt == "gmsh":
-        return _from_gmsh(m, path)
-    if fmt == "abaqus":
-        return _from_sets(m, path, m.point_sets, m.cell_sets)
-    sets, mats = _nastran_sets(path)
-    return _from_nastran(m, path, sets, mats)
+        mesh = _from_gmsh(_read_gmsh(path), path)
+        mesh = dataclasses.replace(mesh, points=mesh.points * L, units=units)
+    else:
+        from .decks import read_abaqus, read_nastran
+
+        deck = (read_abaqus if fmt == "abaqus" else read_nastran)(path)
+        mesh = _from_deck(deck, path, units)
+    mesh = orient_elements(mesh)
+    warn_units(mesh, fmt)
+    return mesh
+
+
+def _read_gmsh(path: Path):
+    """meshio's gmsh reader, its errors turned into 'truncated/malformed, section X, line N'."""
+    import meshio
+
+    try:
+        # the format module directly: meshio.read() would sys.exit on a ReadError
+        return meshio.gmsh.read(str(path))
+    except Exception as exc:  # meshio raises many types (ReadError, ValueError, KeyError, ...)
+        detail = f"{type(exc).__name__}: {exc}".strip().rstrip(":")
+    sections = _msh_sections(path)
+    open_ = [(name, line) for name, line, end in sections if end is None]
+    if not sections:
+        raise MeshError(f"{path}: cannot read as gmsh mesh: no $MeshFormat/$Nodes/$Elements sections ({detail})")
+    if open_:
+        name, line = open_[0]
+        raise MeshError(f"{path}: cannot read as gmsh mesh: the file looks truncated: section ${name} (from line {line}) has no "
+                        f"$End{name}")
+    names = [n for n, _, _ in sections]
+    missing = [n for n in ("MeshFormat", "Nodes", "Elements") if n not in names]
+    if missing:
+        raise MeshError(f"{path}: cannot read as gmsh mesh: the file looks truncated or malformed: no ${', $'.join(missing)} section")
+    raise MeshError(f"{path}: cannot read as gmsh mesh: the file looks malformed: gmsh sections {names} are complete but their "
+                    f"content does not parse ({detail})")
+
+
+def _msh_sections(path: Path) -> list[tuple[str, int, int | None]]:
+    """(name, first line, end line or None) of each ``$Name`` ... ``$EndName`` section."""
+    out: list[list] = []
+    with open(path, "rb") as f:
+        for k, raw in enumerate(f, start=1):
+            if not raw.startswith(b"$"):
+                continue
+            tag = raw[1:].strip().decode("ascii", "replace")
+            if tag.startswith("End") and out and out[-1][0] == tag[3:] and out[-1][2] is None:
+                out[-1][2] = k
+            elif not tag.startswith("End"):
+                out.append([tag, k, None])
+    return [tuple(x) for x in out]
+
+
+def _msh_element_tags(path: Path, n_tets: int) -> np.ndarray | None:
+    """The file's tags of the tetrahedra (gmsh types 4 and 11) in file order, for ASCII meshes."""
+    try:
+        with open(path, encoding="ascii") as f:
+            lines = f.read().splitlines()
+        version = float(lines[lines.index("$MeshFormat") + 1].split()[0])
+        if lines[lines.index("$MeshFormat") + 1].split()[1] != "0":
+            return None  # binary
+        k = lines.index("$Elements") + 1
+        end = lines.index("$EndElements", k)
+        tags = []
+        if version >= 4:
+            k += 1
+            while k < end:
+                _, _, etype, count = (int(v) for v in lines[k].split())
+                if etype in (4, 11):
+                    tags.extend(int(lines[j].split()[0]) for j in range(k + 1, k + 1 + count))
+                k += 1 + count
+        else:
+            for line in lines[k + 1:end]:
+                v = line.split()
+                if v[1] in ("4", "11"):
+                    tags.append(int(v[0]))
+    except (ValueError, IndexError, UnicodeDecodeError):
+        return None
+    return np.array(tags, dtype=np.int64) if len(tags) == n_tets else None
+
+
+def warn_units(mesh: SolidMesh, fmt: str = "") -> None:
+    """Log a warning when the part's size or a deck material looks like another unit system."""
+    size = float(np.ptp(mesh.points, axis=0).max()) if mesh.n_nodes else 0.0
+    hint = "" if mesh.units != "m-kg-s" else " (give --units mm-t-s or mm-kg-ms for a deck in millimetres)"
+    if size > 50.0:
+        log.warning("%s: the part is %.4g m long in %s: that looks like millimetres read as metres%s",
+                    mesh.source, size, mesh.units, hint)
+    elif 0 < size < 1e-4:
+        log.warning("%s: the part is %.4g m long in %s: that looks like metres read as millimetres "
+                    "(check --units)", mesh.source, size, mesh.units)
+    for name, (E, nu, rho) in mesh.material_values.items():
+        # engineering solids: E from ~1e7 Pa (soft polymers) to ~1e12 Pa (diamond),
+        # rho from ~100 kg/m^3 (foams) to ~2.3e4 kg/m^3 (osmium)
+        if not (1e7 <= E <= 2e12) or not (50.0 <= rho <= 3e4):
+            log.warning("%s: material %s has E = %.4g Pa, rho = %.4g kg/m^3 in SI (read as %s): that looks like "
+                        "another unit system (steel is 2.1e11 Pa, 7850 kg/m^3)%s", mesh.source, name, E, rho,
+                        mesh.units, hint)
 
 
 def _tet_blocks(m, path: Path) -> list[int]:
@@ -156,161 +263,94 @@ def _from_gmsh(m, path: Path) -> SolidMesh:
                             "triangles; an interface must be a surface group with mesh elements")
     nodes = {k: np.concatenate([a.ravel() for a in v]) for k, v in surf.items()}
     faces = {k: np.concatenate([a[:, :3] for a in v]) for k, v in surf.items()}
-    return _compact(m.points, tets, materials, mat_names, nodes, faces, None, path)
+    mesh = _compact(m.points, tets, materials, mat_names, nodes, faces, None, path)
+    tags = _msh_element_tags(path, len(tets))
+    return mesh if tags is None else dataclasses.replace(mesh, element_ids=tags)
 
 
-def _from_sets(m, path: Path, point_sets: dict, cell_sets: dict) -> SolidMesh:
-    blocks = _tet_blocks(m, path)
-    offsets = np.cumsum([0] + [len(m.cells[i].data) for i in blocks])
-    tets = np.concatenate([m.cells[i].data for i in blocks])
-    materials = np.full(len(tets), -1, dtype=np.int64)
+def _from_deck(deck, path: Path, units: str) -> SolidMesh:
+    """SolidMesh (SI) from a parsed deck: sections/MAT1 first, ``material_<name>`` sets as fallback;
+    deck couplings and ``interface_<name>`` node sets as interfaces (every node set when neither)."""
+    L, S, D = unit_factors(units)
+    n_el = len(deck.tets)
+    materials = np.full(n_el, -1, dtype=np.int64)
     mat_names: list[str] = []
-    for label, per_block in cell_sets.items():
+    for e, name in enumerate(deck.element_material):
+        if name is None:
+            continue
+        if name not in mat_names:
+            mat_names.append(name)
+        materials[e] = mat_names.index(name)
+    for label, idx in deck.element_sets.items():
         kind, bare = _split_name(label)
-        if kind != "material":
+        if kind != "material" or not len(idx):
             continue
-        idx = [np.asarray(per_block[i], dtype=np.int64) + offsets[j] for j, i in enumerate(blocks)
-               if i < len(per_block) and per_block[i] is not None and len(per_block[i])]
-        if not idx:
-            continue
-        mat_names.append(bare)
-        materials[np.concatenate(idx)] = len(mat_names) - 1
-    sets = {}
-    prefixed = {}
-    for label, nodes in point_sets.items():
+        free = idx[materials[idx] < 0]  # a section in the deck wins over the naming convention
+        if len(free):
+            if bare not in mat_names:
+                mat_names.append(bare)
+            materials[free] = mat_names.index(bare)
+    values = {k: (E * S, nu, rho * D) for k, (E, nu, rho) in deck.materials.items()}
+    nodes: dict[str, np.ndarray] = {}
+    weights: dict[str, np.ndarray] = {}
+    masters: dict[str, np.ndarray] = {}
+    kinds: dict[str, str] = {}
+    for c in deck.couplings:
+        if c.name in nodes:
+            raise MeshError(f"{c.where}: coupling {c.name!r} is defined twice")
+        nodes[c.name] = c.nodes
+        masters[c.name] = deck.points[c.ref] * L
+        kinds[c.name] = c.kind
+        if c.weights is not None:
+            weights[c.name] = c.weights
+    sets, prefixed = {}, {}
+    for label, idx in deck.node_sets.items():
         kind, bare = _split_name(label)
         if kind == "material":
             continue
-        sets[bare] = np.asarray(nodes, dtype=np.int64)
+        sets[bare] = idx
         prefixed[bare] = kind == "interface"
-    if any(prefixed.values()):
+    if deck.couplings:
+        sets = {k: v for k, v in sets.items() if prefixed[k]}  # the rest: the couplings' patches
+    elif any(prefixed.values()) and deck.dialect == "abaqus":  # every Nastran SET1 is an interface
         _warn_dropped(path, [k for k, v in prefixed.items() if not v], "node set")
         sets = {k: v for k, v in sets.items() if prefixed[k]}
-    return _compact(m.points, tets, materials, mat_names, sets, {}, None, path)
+    for name, idx in sets.items():
+        if name in nodes:
+            raise MeshError(f"{path}: interface {name!r} is both a deck coupling and a node set")
+        nodes[name] = idx
+    mesh = _compact(deck.points * L, deck.tets, materials, mat_names, nodes, {}, deck.node_ids, path,
+                    weights=weights, element_ids=deck.element_ids)
+    return dataclasses.replace(mesh, material_values=values, interface_masters=masters,
+                               interface_kinds=kinds, units=units)
 
 
-def _from_nastran(m, path: Path, sets: dict[str, np.ndarray], mats: dict[int, str]) -> SolidMesh:
-    blocks = _tet_blocks(m, path)
-    tets = np.concatenate([m.cells[i].data for i in blocks])
-    refs = m.cell_data.get("nastran:ref")
-    materials = np.full(len(tets), -1, dtype=np.int64)
-    mat_names: list[str] = []
-    if refs is not None:
-        pid = np.concatenate([np.asarray(refs[i]) for i in blocks])
-        for p in np.unique(pid):
-            if p is None or (isinstance(p, float) and np.isnan(p)):
-                continue
-            # a PSOLID -> MAT1 chain gives "E,NU,RHO", which parse_material understands
-            mat_names.append(mats.get(int(p), f"pid{int(p)}"))
-            materials[pid == p] = len(mat_names) - 1
-    # meshio renumbers the GRID ids to 0..n-1 in file order and keeps the ids.
-    grid_ids = [int(g) for g in getattr(m, "points_id", np.arange(1, len(m.points) + 1))]
-    lookup = {g: i for i, g in enumerate(grid_ids)}
-    mapped = {}
-    for name, gids in sets.items():
-        missing = [g for g in gids if g not in lookup]
-        if missing:
-            raise MeshError(f"{path}: SET1 {name!r} lists grid ids not in the file: {missing[:5]}")
-        mapped[name] = np.array([lookup[g] for g in gids], dtype=np.int64)
-    return _compact(m.points, tets, materials, mat_names, mapped, {}, np.asarray(grid_ids), path)
-
-
-def _bulk_cards(path: Path):
-    """Yield (card name, fields, preceding comment) of a Nastran bulk file (small/free field)."""
-    comment = ""
-    with open(path, encoding="utf-8", errors="replace") as f:
-        lines = f.read().splitlines()
-    i = 0
-    while i < len(lines):
-        line = lines[i]
-        i += 1
-        if line.startswith("$"):
-            comment = line
-            continue
-        if not line.strip():
-            continue
-        fields = _fields(line)
-        while i < len(lines) and lines[i][:1] in ("+", "*", " ") and lines[i].strip() \
-                and not lines[i].startswith("$"):
-            fields += _fields(lines[i])[1:]
-            i += 1
-        yield fields[0].strip().upper(), [s.strip() for s in fields[1:]], comment
-        comment = ""
-
-
-def _fields(line: str) -> list[str]:
-    if "," in line:
-        return line.split(",")
-    return [line[k:k + 8] for k in range(0, min(len(line), 72), 8)] or [""]
-
-
-def _nastran_sets(path: Path) -> tuple[dict[str, np.ndarray], dict[int, str]]:
-    """SET1 node sets by name, and property id -> "E,NU,RHO" from PSOLID and MAT1 cards."""
-    names: dict[int, str] = {}
-    sets: dict[int, list[int]] = {}
-    psolid: dict[int, int] = {}
-    mat1: dict[int, str] = {}
-    hm = re.compile(r'^\$HMNAME\s+SETS\s+(\d+)\s*"([^"]+)"', re.IGNORECASE)
-    for card, fields, comment in _bulk_cards(path):
-        try:
-            if card == "PSOLID":
-                psolid[int(fields[0])] = int(fields[1])
-            elif card == "MAT1":
-                E, G, nu, rho = (_nastran_float(fields[k]) for k in (1, 2, 3, 4))
-                if nu is None and E and G:
-                    nu = E / (2 * G) - 1
-                if E and nu is not None and rho:
-                    mat1[int(fields[0])] = f"{E!r},{nu!r},{rho!r}"
-        except (ValueError, IndexError):
-            raise MeshError(f"{path}: malformed {card} card: {fields}") from None
-        if card != "SET1":
-            continue
-        match = hm.match(comment)
-        sid = int(fields[0])
-        if match and int(match.group(1)) == sid:
-            names[sid] = _split_name(match.group(2))[1]
-        vals = [v for v in fields[1:] if v]
-        out: list[int] = []
-        k = 0
-        while k < len(vals):
-            if k + 2 < len(vals) and vals[k + 1].upper() == "THRU":
-                out.extend(range(int(vals[k]), int(vals[k + 2]) + 1))
-                k += 3
-            else:
-                out.append(int(vals[k]))
-                k += 1
-        sets.setdefault(sid, []).extend(out)
-    mats = {pid: mat1[mid] for pid, mid in psolid.items() if mid in mat1}
-    return {names.get(s, f"set{s}"): np.array(v, dtype=np.int64) for s, v in sets.items()}, mats
-
-
-def _nastran_float(text: str) -> float | None:
-    """Nastran real: '2.1e11', '2.1+11', '7850.', or blank (None)."""
-    t = text.strip().upper().replace("D", "E")
-    if not t:
-        return None
-    m = re.match(r"^([+-]?[0-9.]+)([+-][0-9]+)$", t)
-    if m:
-        t = f"{m.group(1)}E{m.group(2)}"
-    return float(t)
-
-
-def _compact(points, tets, materials, mat_names, iface_nodes, iface_faces, node_ids, path):
-    """Drop nodes no tetrahedron uses; renumber connectivity and groups."""
+def _compact(points, tets, materials, mat_names, iface_nodes, iface_faces, node_ids, path, *,
+             weights=None, element_ids=None):
+    """Drop nodes no tetrahedron uses; renumber connectivity and groups (weights follow their nodes)."""
     points = np.asarray(points, dtype=float)[:, :3]
     tets = np.asarray(tets, dtype=np.int64)
     used = np.unique(tets)
     new = np.full(len(points), -1, dtype=np.int64)
     new[used] = np.arange(len(used))
-    ifaces = {}
-    faces = {}
+    ifaces, faces, wts, off = {}, {}, {}, {}
     for name, nodes in iface_nodes.items():
-        mapped = new[np.unique(nodes)]
-        ifaces[name] = mapped[mapped >= 0]
+        nodes = np.asarray(nodes, dtype=np.int64)
+        uniq, first = np.unique(nodes, return_index=True)
+        mapped = new[uniq]
+        keep = mapped >= 0
+        ifaces[name] = mapped[keep]
+        if weights and name in weights:
+            wts[name] = np.asarray(weights[name], dtype=float)[first][keep]
+        if (~keep).any():
+            off[name] = int((~keep).sum())
+            if keep.any():
+                log.warning("%s: interface %r: %d of its %d node(s) are not on the solid (no tetrahedron "
+                            "uses them) and are left out", path, name, off[name], len(uniq))
         if name in iface_faces:
             f = new[iface_faces[name]]
             faces[name] = f[(f >= 0).all(axis=1)]
     ids = np.arange(1, len(points) + 1) if node_ids is None else np.asarray(node_ids)
     log.info("%s: %d nodes used of %d", path, len(used), len(points))
     return SolidMesh(points[used], new[tets], materials, tuple(mat_names), ifaces, faces,
-                     ids[used], None, str(path))
+                     ids[used], element_ids, str(path), interface_weights=wts, interface_off_solid=off)

@@ -17,6 +17,7 @@ Weights are nodal areas of the patch (boundary triangles, tet10 faces split in f
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,13 +44,17 @@ class Interface:
     nodes
         Patch node indices (slaves), ascending.
     weights
-        Nodal area weights [m^2] (or 1 for node sets off the surface), (len(nodes),).
+        Nodal area weights [m^2] (or 1 for node sets off the surface, or the deck's RBE3
+        weights), (len(nodes),).
+    kind
+        ``"rbe2"`` or ``"rbe3"``.
     """
 
     name: str
     position: np.ndarray
     nodes: np.ndarray
     weights: np.ndarray
+    kind: str = "rbe2"
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,8 +115,9 @@ class Coupling:
         return (Ts.T @ (A @ Ts)).tocsr()
 
 
-def build_interfaces(mesh: SolidMesh) -> tuple[Interface, ...]:
-    """Masters at the area-weighted patch centres, with nodal area weights."""
+def build_interfaces(mesh: SolidMesh, kind: str = "rbe2") -> tuple[Interface, ...]:
+    """Masters at the area-weighted patch centres with nodal area weights, or where and how a
+    deck coupling puts them (``mesh.interface_masters``, ``_weights``, ``_kinds``; else ``kind``)."""
     tris = surface_triangles(mesh.tets)
     p = mesh.points
     area = 0.5 * np.linalg.norm(np.cross(p[tris[:, 1]] - p[tris[:, 0]], p[tris[:, 2]] - p[tris[:, 0]]), axis=1)
@@ -130,8 +136,11 @@ def build_interfaces(mesh: SolidMesh) -> tuple[Interface, ...]:
             nodes, w = nodes[keep], w[keep]
         else:
             w = np.ones(len(nodes))
+        if name in mesh.interface_weights:
+            nodes, w = mesh.interfaces[name], mesh.interface_weights[name]
         centre = (w[:, None] * p[nodes]).sum(axis=0) / w.sum()
-        out.append(Interface(name, centre, nodes, w))
+        out.append(Interface(name, mesh.interface_masters.get(name, centre), nodes, w,
+                             mesh.interface_kinds.get(name, kind).lower()))
     return tuple(out)
 
 
@@ -142,6 +151,29 @@ def _rigid_ok(iface: Interface, points: np.ndarray) -> None:
                              "a 6-DOF master needs at least three non-collinear patch nodes")
 
 
+def parse_coupling_spec(spec: str) -> tuple[str, dict[str, str]]:
+    """``"rbe2"``, ``"tip=rbe3"``, ``"rbe3,root=rbe2"`` -> (default kind, {interface: kind}).
+
+    The per-interface kinds win over a deck's coupling type, which wins over the default.
+
+    Raises
+    ------
+    ReductionError
+        An unknown kind or an empty name.
+    """
+    default, per_name = "rbe2", {}
+    for part in str(spec).split(","):
+        name, eq, k = part.strip().rpartition("=")
+        k = k.strip().lower()
+        if k not in COUPLINGS or (eq and not name.strip()):
+            raise ReductionError(f"coupling {part.strip()!r}: expected rbe2, rbe3 or INTERFACE=rbe2|rbe3")
+        if eq:
+            per_name[name.strip()] = k
+        else:
+            default = k
+    return default, per_name
+
+
 def build_coupling(mesh: SolidMesh, kind: str = "rbe2", interfaces: tuple[Interface, ...] | None = None) -> Coupling:
     """Build the constraint transformation for all interfaces of ``mesh``.
 
@@ -150,10 +182,17 @@ def build_coupling(mesh: SolidMesh, kind: str = "rbe2", interfaces: tuple[Interf
     ReductionError
         Unknown kind, overlapping patches, collinear patches.
     """
-    kind = kind.lower()
-    if kind not in COUPLINGS:
-        raise ReductionError(f"unknown coupling {kind!r}; expected one of {COUPLINGS}")
-    ifs = build_interfaces(mesh) if interfaces is None else interfaces
+    default, per_name = parse_coupling_spec(kind)
+    unknown = sorted(set(per_name) - set(mesh.interfaces))
+    if unknown:
+        raise ReductionError(f"coupling {kind!r}: no interface {unknown[0]!r}; the mesh has {list(mesh.interfaces)}")
+    ifs = build_interfaces(mesh, default) if interfaces is None else interfaces
+    ifs = tuple(dataclasses.replace(i, kind=per_name[i.name]) if i.name in per_name else i for i in ifs)
+    for i in ifs:
+        if i.kind not in COUPLINGS:
+            raise ReductionError(f"unknown coupling {i.kind!r} of interface {i.name!r}; expected one of {COUPLINGS}")
+    kinds = {i.kind for i in ifs}
+    kind = kinds.pop() if len(kinds) == 1 else ",".join(f"{i.name}={i.kind}" for i in ifs)
     n = mesh.n_nodes
     ns = 3 * n
     owner = np.full(n, -1)
@@ -176,7 +215,7 @@ def build_coupling(mesh: SolidMesh, kind: str = "rbe2", interfaces: tuple[Interf
         S[:, :, :3] = np.eye(3)
         S[:, :, 3:] = -skew(r)
         sdofs = (3 * i.nodes[:, None] + np.arange(3)).ravel()
-        if kind == "rbe2":
+        if i.kind == "rbe2":
             dependent[sdofs] = True
             dep_rows.append((sdofs, np.broadcast_to(mcols, (len(sdofs), 6)), S.reshape(-1, 6)))
         else:

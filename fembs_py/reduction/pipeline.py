@@ -46,7 +46,7 @@ def run_reduce(mesh_path: str | Path, *, material: str | None = None, order: int
                output: str | Path | None = None,
                progress: Callable[[str], None] | None = None,
                frm: Sequence[str] = (), frm_shift: float | None = None, cutoff: float | None = None,
-               geometric_stiffness: bool = False) -> ReduceResult:
+               geometric_stiffness: bool = False, units: str = "m-kg-s") -> ReduceResult:
     """Read, assemble, reduce, build the SID, validate and (if ``output``) write it.
 
     Parameters
@@ -78,6 +78,9 @@ def run_reduce(mesh_path: str | Path, *, material: str | None = None, order: int
     geometric_stiffness
         Add the unit load cases' geometric stiffness as order-1 SID terms
         (docs/geometric-stiffness.md), projected on the same (enriched) modes.
+    units
+        Unit system of the mesh file (``m-kg-s``, ``mm-t-s``, ``mm-kg-ms``); the file and an
+        ``E,NU,RHO`` ``material`` are converted to SI at import; the SID is SI.
     """
     note = progress or (lambda s: None)
     timings: dict[str, float] = {}
@@ -94,7 +97,14 @@ def run_reduce(mesh_path: str | Path, *, material: str | None = None, order: int
 
         format_of(output)
         check_output_path(output)
-    mesh = stage("read mesh", read_mesh, mesh_path)
+    # --- meshes and decks from other codes (docs/fembs-reduce.md): units, deck materials
+    from ..fe.materials import material_in_units
+    from ..mesh.read import unit_factors
+
+    _, stress, density = unit_factors(units)
+    material = material_in_units(material, stress, density)
+    mesh = stage("read mesh", read_mesh, mesh_path, units)
+    # --- end of the deck block
     if output_nodes:  # before any work: build_sid would find it only after the reduction
         from ..mesh.model import surface_triangles
 
@@ -118,7 +128,7 @@ def run_reduce(mesh_path: str | Path, *, material: str | None = None, order: int
     rep = stage("validate", validate_reduction, red, n_freq=n_freq or None) if validate else None
     if rep is not None and frm_res is not None:
         rep = eigen_band(rep, frm_res.kinds)
-    prov = {"element_order": str(fe.mesh.order)}
+    prov = {"element_order": str(fe.mesh.order), "units": units, "reoriented_elements": str(mesh.n_reoriented)}
     if frm_res is not None:
         prov.update(frm=" ".join(frm), frm_shift_hz=f"{frm_res.shift:.9g}",
                     frm_cutoff_hz=f"{frm_res.cutoff:.9g}",

@@ -81,7 +81,9 @@ def test_inverted_element_names_its_id(bar_msh):
     t[5, [1, 2]] = t[5, [2, 1]]  # swap two vertices: negative volume
     t[5, [4, 6]] = t[5, [6, 4]]  # keep the mid-edge nodes on their (swapped) edges
     t[5, [8, 9]] = t[5, [9, 8]]
-    with pytest.raises(MeshError, match=r"1 inverted element\(s\).*ids 6\b"):
+    # named by the file's element id (the gmsh element tag), not the position among the tets
+    assert m.element_ids[5] != 6
+    with pytest.raises(MeshError, match=rf"1 inverted element\(s\).*ids {m.element_ids[5]}\b"):
         check_mesh(_small(m, tets=t))
 
 
@@ -90,7 +92,7 @@ def test_degenerate_element(bar_msh):
     pts = m.points.copy()
     t = m.tets.copy()
     t[3, 3] = t[3, 0]  # collapse a vertex onto another
-    with pytest.raises(MeshError, match=r"degenerate element.*ids 4\b"):
+    with pytest.raises(MeshError, match=r"degenerate element.*ids 4\b"):  # no element_ids given: 1-based
         check_mesh(SolidMesh(pts, t, m.materials, m.material_names, m.interfaces, source="x"))
 
 
@@ -106,7 +108,8 @@ def test_missing_material_and_empty_interface(bar_msh):
     m = read_mesh(bar_msh)
     mats = m.materials.copy()
     mats[[0, 7]] = -1
-    with pytest.raises(MeshError, match=r"2 element\(s\) have no material.*ids 1, 8"):
+    with pytest.raises(MeshError, match=rf"2 element\(s\) have no material.*ids {m.element_ids[0]}, "
+                                        rf"{m.element_ids[7]}\b"):
         check_mesh(_small(m, materials=mats))
     check_mesh(_small(m, materials=mats), require_material=False)  # --material covers them
     with pytest.raises(MeshError, match="interface 'hole' has no nodes"):
