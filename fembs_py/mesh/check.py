@@ -115,17 +115,18 @@ def check_mesh(mesh: SolidMesh, *, require_material: bool = True) -> None:
     if mesh.order == 2:
         e = np.array(TET10_EDGES)
         mid = 0.5 * (p[:, e[:, 0]] + p[:, e[:, 1]])
-        off = np.linalg.norm(mesh.points[mesh.tets[:, 4:]] - mid, axis=2) / elen[:, [0, 1, 2, 3, 4, 5]]
-        bad = np.nonzero(off.max(axis=1) > MIDNODE_TOL)[0]
-        if len(bad):
-            raise MeshError(f"{src}: {len(bad)} tet10 element(s) whose mid-edge nodes are not on their "
-                            f"edges (wrong node order?): ids {_ids(mesh, bad)}")
-    if mesh.order == 2:
+        off = (np.linalg.norm(mesh.points[mesh.tets[:, 4:]] - mid, axis=2) / elen).max(axis=1)
         lo, hi = jacobian_range(mesh.points, mesh.tets)
         bad = np.nonzero((lo <= 6 * DEGENERATE_RATIO * scale) & (hi > 0))[0]
         if len(bad):
-            raise MeshError(f"{src}: {len(bad)} tangled tet10 element(s) (the Jacobian changes sign inside: "
-                            f"mid-edge nodes pulled across the element): ids {_ids(mesh, bad)}")
+            why = ("; mid-edge nodes are not on their edges (wrong node order?)" if (off[bad] > MIDNODE_TOL).any()
+                   else ": mid-edge nodes pulled across the element")
+            raise MeshError(f"{src}: {len(bad)} tangled tet10 element(s) (the Jacobian changes sign inside{why}): "
+                            f"ids {_ids(mesh, bad)}")
+        bad = np.nonzero(off > MIDNODE_TOL)[0]
+        if len(bad):
+            raise MeshError(f"{src}: {len(bad)} tet10 element(s) whose mid-edge nodes are not on their "
+                            f"edges (wrong node order?): ids {_ids(mesh, bad)}")
     bad_inv = np.nonzero(vol < 0)[0]
     if len(bad_inv):
         raise MeshError(f"{src}: {len(bad_inv)} inverted element(s) (negative volume; "

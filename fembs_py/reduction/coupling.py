@@ -138,7 +138,9 @@ def build_interfaces(mesh: SolidMesh, kind: str = "rbe2") -> tuple[Interface, ..
             w = np.ones(len(nodes))
         if name in mesh.interface_weights:
             nodes, w = mesh.interfaces[name], mesh.interface_weights[name]
-        centre = (w[:, None] * p[nodes]).sum(axis=0) / w.sum()
+        # as an offset from one patch node: a face at x = c gives exactly c (not c +- 1 ulp), so a
+        # deck's reference node at the same place matches bit for bit
+        centre = p[nodes[0]] + (w[:, None] * (p[nodes] - p[nodes[0]])).sum(axis=0) / w.sum()
         out.append(Interface(name, mesh.interface_masters.get(name, centre), nodes, w,
                              mesh.interface_kinds.get(name, kind).lower()))
     return tuple(out)
