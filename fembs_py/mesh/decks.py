@@ -360,7 +360,9 @@ def _add_set(target: dict, display: dict, name: str, members: list) -> None:
 def _indices(ids, lookup, path, what) -> np.ndarray:
     missing = [g for g in ids if g not in lookup]
     if missing:
-        raise MeshError(f"{path}: {what} lists node ids not in the file: {missing[:5]}")
+        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+        raise MeshError(f"{path}: {what} refers to node or set id {missing[0]}{more}, which the file does not "
+                        "define")
     return np.array([lookup[g] for g in ids], dtype=np.int64)
 
 

@@ -396,3 +396,25 @@ def test_bad_elements_named_by_file_id_and_tangled_tet10(tmp_path, cantilever_in
     with pytest.raises(MeshError, match=rf"{len(around)} tangled tet10 element\(s\) \(the Jacobian changes sign "
                                         rf"inside.*: ids {ids}$"):
         build_fe_model(tangled)
+
+
+def test_two_materials_by_section_and_by_property(tmp_path):
+    """Item 12: each section / property gets its own material (Abaqus *SOLID SECTION per element
+    set, Nastran PSOLID per CTETRA property id); the mass is each half's volume (nine tets of
+    1e-6 / 6 m^3) times its density."""
+    inp = BLOCK[".inp"].read_text().replace(
+        "*SOLID SECTION, ELSET=BLOCK, MATERIAL=STEEL",
+        "*ELSET, ELSET=FRONT, GENERATE\n21, 29, 1\n*ELSET, ELSET=BACK, GENERATE\n30, 38\n"
+        "*MATERIAL, NAME=ALU\n*ELASTIC\n70000., 0.33\n*DENSITY\n2.7E-9\n"
+        "*SOLID SECTION, ELSET=FRONT, MATERIAL=STEEL\n,\n*SOLID SECTION, ELSET=BACK, MATERIAL=ALU")
+    (tmp_path / "two.inp").write_text(inp)
+    bdf = BLOCK[".bdf"].read_text().splitlines()
+    bdf = [ln.replace(",1,", ",2,", 1) if ln.startswith("CTETRA,3") else ln for ln in bdf]  # ids 30-38
+    k = bdf.index("ENDDATA")
+    bdf[k:k] = ["PSOLID,2,2", "MAT1,2,70000.,,0.33,2.7-9"]
+    (tmp_path / "two.bdf").write_text("\n".join(bdf) + "\n")
+    for name in ("two.inp", "two.bdf"):
+        fe = build_fe_model(read_mesh(tmp_path / name, units="mm-t-s"))
+        assert sorted(m.rho for m in fe.materials) == pytest.approx([2700.0, 7850.0], rel=1e-14)
+        # nine tets of 1e-6 / 6 m^3 each per material
+        assert fe.mass == pytest.approx(1.5e-6 * (7850.0 + 2700.0), rel=1e-12), name
