@@ -46,8 +46,11 @@ def jacobian_range(points: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, np
     from ..fe.elements import shape_functions
 
     _, dN = shape_functions(10, _sample_points())
-    det = np.linalg.det(np.einsum("eai,qaj->eqij", points[tets], dN))
-    return det.min(axis=1), det.max(axis=1)
+    lo, hi = np.empty(len(tets)), np.empty(len(tets))
+    for s in range(0, len(tets), 50_000):  # 15 x 3 x 3 per element: bounded memory on big meshes
+        det = np.linalg.det(np.einsum("eai,qaj->eqij", points[tets[s:s + 50_000]], dN))
+        lo[s:s + 50_000], hi[s:s + 50_000] = det.min(axis=1), det.max(axis=1)
+    return lo, hi
 
 
 def _ids(mesh: SolidMesh, idx: np.ndarray, limit: int = 10) -> str:
