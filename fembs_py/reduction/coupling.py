@@ -168,7 +168,7 @@ def parse_coupling_spec(spec: str) -> tuple[str, dict[str, str]]:
         name, eq, k = part.strip().rpartition("=")
         k = k.strip().lower()
         if k not in COUPLINGS or (eq and not name.strip()):
-            raise ReductionError(f"coupling {part.strip()!r}: expected rbe2, rbe3 or INTERFACE=rbe2|rbe3")
+            raise ReductionError(f"unknown coupling {part.strip()!r}; expected rbe2, rbe3 or INTERFACE=rbe2|rbe3")
         if eq:
             per_name[name.strip()] = k
         else:

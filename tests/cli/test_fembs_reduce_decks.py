@@ -41,7 +41,7 @@ def test_coupling_per_interface_on_the_command_line(tmp_path, capsys):
     assert main(["reduce", str(MESHES / "block_mm.inp"), "--units", "mm-t-s", "--no-validate",
                  "--coupling", "tip=rbe5", "-o", str(out)]) == 1
     err = capsys.readouterr().err
-    assert "coupling 'tip=rbe5': expected rbe2, rbe3 or INTERFACE=rbe2|rbe3" in err and "Traceback" not in err
+    assert "unknown coupling 'tip=rbe5'; expected rbe2, rbe3 or INTERFACE=rbe2|rbe3" in err and "Traceback" not in err
     assert main(["reduce", str(MESHES / "block_mm.inp"), "--units", "mm-t-s", "--no-validate",
                  "--coupling", "hub=rbe3", "-o", str(out)]) == 1
     assert "no interface 'hub'" in capsys.readouterr().err
