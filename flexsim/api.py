@@ -177,7 +177,7 @@ class Model:
         system = build_system(spec)
         writer = ResultsWriter(out, spec)
         try:
-            stats = simulate(system, settings, _checking_initial(spec, writer.append), progress=progress)
+            stats = simulate(system, settings, writer.append, progress=progress)
         except SimulationError as exc:
             t = exc.time if exc.time is not None else writer.t_last
             message = str(exc)
@@ -196,80 +196,6 @@ class Model:
 
             plot_path = plot_signals(out)
         return RunResult(stats.status, stats.message, float(stats.t_reached), stats, out, plot_path)
-
-
-#: Largest difference between a joint's ``initial`` value and the assembled one, relative to
-#: max(1, |value|), accepted as "met": the assembly meets honored targets to 1e-10, so only a
-#: value the loop cannot take (or one given to fewer digits than this) differs by more.
-INITIAL_TOLERANCE = 1e-4
-
-
-def initial_mismatch(spec: ModelSpec, record) -> str | None:
-    """Why the first sample contradicts a joint's ``initial`` values, or None.
-
-    A joint coordinate that follows from the others in a closed loop is not imposed by
-    the assembly; if the user's value for it cannot hold, running on would be a silent
-    wrong answer. Velocities are compared only where a non-zero rate was given (a
-    missing ``velocity`` means zero, which a dependent joint need not have). Spherical
-    joints are skipped (their rotation vector is only a guess of the assembly).
-
-    Parameters
-    ----------
-    spec
-        The model.
-    record
-        The sample at t = 0: results paths (``joints/<name>/position``, ...) to arrays.
-    """
-    import numpy as np
-
-    from flexsim.model.spec import JOINT_COORDINATES, JOINT_UNITS
-
-    for j in spec.joints.values():
-        if j.drive is not None or j.type in ("spherical", "fixed") or not np.size(j.position):
-            continue
-        units = JOINT_UNITS[j.type]
-        for kind, target in (("position", j.position), ("velocity", j.velocity)):
-            got = record.get(f"joints/{j.name}/{kind}")
-            if got is None:
-                continue
-            got = np.atleast_1d(np.asarray(got, dtype=float))
-            for k, want in enumerate(np.atleast_1d(target)):
-                if k >= got.size or (kind == "velocity" and want == 0.0):
-                    continue
-                diff = got[k] - want
-                if kind == "position" and units[k] == "rad":
-                    diff = (diff + math.pi) % (2.0 * math.pi) - math.pi
-                if abs(diff) > INITIAL_TOLERANCE * max(1.0, abs(want)):
-                    unit = units[k] if kind == "position" else units[k] + "/s"
-                    name = JOINT_COORDINATES[j.type][k]
-                    return (f"{spec.path} [joints.{j.name}.initial.{kind}]: the joints do not allow "
-                            f"{name} = {want:.6g} {unit} at t = 0; the run starts from "
-                            f"{got[k]:.6g} {unit} instead (this coordinate follows from the other "
-                            f"joints: remove it or give a consistent value)")
-    return None
-
-
-def _checking_initial(spec: ModelSpec, append: Callable) -> Callable:
-    """``append`` that logs a WARNING if the first sample contradicts :func:`initial_mismatch`.
-
-    A warning, not an error: the run is still the mechanism the joints allow, and the
-    check belongs where the assembly drops the dependent targets (``flexsim/solvers/initial.py``),
-    which would raise it before the first sample. With ``start = "static"`` the values are
-    only guesses of the equilibrium, so nothing is checked.
-    """
-    if spec.simulation.start != "initial":
-        return append
-    state = {"first": True}
-
-    def wrapped(t, record):
-        append(t, record)
-        if state["first"]:
-            state["first"] = False
-            problem = initial_mismatch(spec, record)
-            if problem is not None:
-                log.warning("%s", problem)
-
-    return wrapped
 
 
 def load(path: str | os.PathLike) -> Model:

@@ -24,8 +24,9 @@ import numpy as np
 from flexsim.errors import FlexsimError, SimulationError
 
 from .solvers.base import SolverSettings, get_integrator
-from .solvers.initial import (assemble_positions, assemble_velocities, elastic_locking_rows,
-                              static_equilibrium)
+from .solvers.initial import (assemble_positions, assemble_velocities, check_redundant_rows,
+                              elastic_locking_rows, report_redundant_rows, static_equilibrium,
+                              unmet_initial_values)
 
 log = logging.getLogger(__name__)
 
@@ -104,8 +105,6 @@ def initial_state(system, t0: float = 0.0, start: str = "initial"):
     c = system.initial_config()
     c, _ = assemble_positions(system, t0, c)
     dropped = system.select_independent_rows(t0, c)
-    if dropped:
-        log.info("redundant constraint rows left out: %s", ", ".join(dropped))
     locking = elastic_locking_rows(system, t0, c)
     if locking:
         joints = sorted({r.split("[")[0] for r in locking})
@@ -124,6 +123,11 @@ def initial_state(system, t0: float = 0.0, start: str = "initial"):
     else:
         raise FlexsimError(f"start must be 'initial' or 'static', got {start!r}")
     u = assemble_velocities(system, t0, c, u)
+    report_redundant_rows(check_redundant_rows(system, t0, c, u))
+    if start == "initial":
+        unmet = unmet_initial_values(system, t0, c, u)
+        if unmet:
+            raise SimulationError("; ".join(unmet), t0)
     system.accept(t0, c, u, every_step=False)
     return c, u, tuple(dropped)
 

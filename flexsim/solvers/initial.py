@@ -8,16 +8,22 @@ dependent ones); each Newton step is the weighted minimum-norm correction (least
 squares) with the elastic coordinates weighted by ``ELASTIC_WEIGHT``, so that they keep
 their guesses unless a constraint cannot be met otherwise, and coordinates nothing
 determines stay at their guesses. Velocities: the same with ``B u + Phi_t = 0`` and the
-initial joint rates.
+initial joint rates. After both, the constraint rows left out as redundant are checked
+(:func:`check_redundant_rows`: a left-out drive row, a row repeating a drive, or one violated
+at t0 is an error) and the joint values that were not imposed are compared with the ones the
+other joints give (:func:`unmet_initial_values`).
 """
 
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 
 import numpy as np
 
 from flexsim.errors import SimulationError
+
+from flexsim.mbs.rotation import perpendicular_pair
 
 from .base import kkt_solve
 
@@ -285,3 +291,246 @@ def static_equilibrium(system, t0, c, tol=1e-9, maxit=300):
     raise SimulationError(f"static equilibrium not found in {maxit} iterations "
                           f"(force residual {np.abs(r).max():.3e}): unstable or unconstrained "
                           "configuration?", t0)
+
+
+#: Residual of a left-out constraint row at t0 (velocity and acceleration level), relative to
+#: the scale of the system's rows there, above which the row contradicts the kept rows. The
+#: kept rows hold to ~1e-10 after the assembly, a dependent row's residual is then the same
+#: combination of theirs (rounding, ~1e-12 relative); a real conflict (a drive against a weld)
+#: is of the order of the prescribed rates themselves.
+REDUNDANT_TOLERANCE = 1e-6
+
+#: Largest size of a left-out row's components within the plane of motion, relative to the
+#: row's size, for it to count as an out-of-plane row of a planar loop (the rank test that
+#: left it out uses 1e-8).
+PLANAR_TOLERANCE = 1e-8
+
+
+@dataclass(frozen=True)
+class Redundancy:
+    """Constraint rows left out at t0 because they add no rank, and how they depend.
+
+    Attributes
+    ----------
+    rows
+        Left-out rows as ``joint[row]`` (row number within the joint's rows, in the order of
+        ``docs/model-format.md``, section Joints).
+    joints
+        Joints whose rows are left out, followed by those whose kept rows they repeat.
+    planar_normal
+        World unit vector n when every left-out row restricts only out-of-plane motion for
+        the plane normal to n (translation along n, rotation about axes in the plane): the
+        expected redundancy of a planar loop built from spatial joints. None otherwise.
+    """
+
+    rows: tuple[str, ...] = ()
+    joints: tuple[str, ...] = ()
+    planar_normal: np.ndarray | None = None
+
+
+def _row_name(system, i: int) -> tuple[str, str]:
+    j = int(np.searchsorted(system.row_start, i, side="right") - 1)
+    name = system.joints[j].name
+    return name, f"{name}[{i - system.row_start[j]}]"
+
+
+def _drive_rows(system, moving: bool = False) -> dict[int, str]:
+    """Row index -> joint name of every drive row (the last row of a driven joint); with
+    ``moving``, only drives that are not a constant (a locked coordinate)."""
+    from flexsim.functions import Constant
+
+    return {int(system.row_start[k + 1] - 1): j.name for k, j in enumerate(system.joints)
+            if j.drive is not None and not (moving and isinstance(j.drive, Constant))}
+
+
+def _planar_normal(system, ev, R, B_dropped) -> np.ndarray | None:
+    """A revolute or cylindrical joint axis n (world) for which every row of ``B_dropped``
+    vanishes on the planar motions (body velocities normal to n, angular velocities along n,
+    any elastic rates), or None."""
+    lay = system.layout
+    seen: list[np.ndarray] = []
+    for j in system.joints:
+        if j.type not in ("revolute", "cylindrical"):
+            continue
+        n = ev.frame(j.ref1).rotation() @ j.axis
+        if any(abs(abs(float(n @ m)) - 1.0) < 1e-9 for m in seen):
+            continue
+        seen.append(n)
+        e1, e2 = perpendicular_pair(n)
+        cols = []
+        for b in range(lay.nb):
+            o = lay.off[b]
+            for v in (e1, e2):
+                p = np.zeros(lay.nv)
+                p[o:o + 3] = v
+                cols.append(p)
+            p = np.zeros(lay.nv)
+            p[o + 3:o + 6] = R[b].T @ n  # body-axes angular velocity along n
+            cols.append(p)
+        for i in lay.ix_q:  # a row that moves with the modes is not a pure out-of-plane row
+            p = np.zeros(lay.nv)
+            p[i] = 1.0
+            cols.append(p)
+        P = np.column_stack(cols)
+        inplane = np.abs(B_dropped @ P).max(axis=1)
+        size = np.linalg.norm(B_dropped, axis=1)
+        if np.all(inplane <= PLANAR_TOLERANCE * np.maximum(size, 1e-300)):
+            return n
+    return None
+
+
+def check_redundant_rows(system, t0, c, u) -> Redundancy:
+    """Check the rows that :meth:`System.select_independent_rows` left out, at a consistent state.
+
+    A left-out row is not enforced for the whole run, so it must be a consequence of the kept
+    rows. This is an error (the model contradicts itself or a prescribed motion would be
+    ignored) when
+
+    - the row is a drive row (the drive would be ignored),
+    - the row repeats a kept drive row (its consistency then depends on the drive function,
+      e.g. a weld on a driven slider: the drive's motion is impossible), or
+    - the row is violated at t0 on position, velocity or acceleration level although the kept
+      rows hold (they are dependent only at this configuration, or contradict each other).
+
+    Parameters
+    ----------
+    system
+        A finalized system after ``select_independent_rows``.
+    t0
+        Time [s].
+    c, u
+        Assembled configuration and velocities at t0 (the kept rows hold).
+
+    Returns
+    -------
+    Redundancy
+        The left-out rows, the joints involved and whether they are a planar loop's
+        out-of-plane rows.
+
+    Raises
+    ------
+    SimulationError
+        At ``t0``, naming the joints and rows in conflict.
+    """
+    dropped = np.flatnonzero(~system.active)
+    if not dropped.size:
+        return Redundancy()
+    kept = np.flatnonzero(system.active)
+    ev = system.evaluate(t0, c, u)
+    phi, B, phit, rhs = ev.constraints(full=True)
+    names = [_row_name(system, int(i)) for i in range(system.nrows)]
+    drives = _drive_rows(system)
+    moving = _drive_rows(system, moving=True)
+    # dropped row = coef.T @ kept rows (unique: the kept rows are independent)
+    coef = np.linalg.lstsq(B[kept].T, B[dropped].T, rcond=None)[0] if kept.size else \
+        np.zeros((0, dropped.size))
+    big = np.abs(coef) > 1e-8 * np.maximum(np.abs(coef).max(axis=0, initial=0.0), 1.0)
+    joints = list(dict.fromkeys(names[i][0] for i in dropped))
+    for k, i in enumerate(dropped):
+        own, row = names[i]
+        others = list(dict.fromkeys(names[kept[m]][0] for m in np.flatnonzero(big[:, k])))
+        joints += [o for o in others if o not in joints]
+        with_ = (f"the rows of joint(s) {', '.join(others)}" if others else
+                 "the other rows")
+        if i in drives:
+            raise SimulationError(
+                f"joint {own!r}: its drive row {row} repeats {with_}, which already fix that "
+                "coordinate: the drive cannot act (remove the drive or the joint that fixes "
+                "the motion)", t0)
+        hit = [moving[kept[m]] for m in np.flatnonzero(big[:, k]) if kept[m] in moving]
+        if hit:
+            raise SimulationError(
+                f"joint {own!r}: row {row} repeats the drive of joint {hit[0]!r}: the two "
+                f"prescribe the same motion, which contradicts any drive but a constant one "
+                "(remove one of them)", t0)
+    vel = B @ u + phit
+    scale_v = 1.0 + float(np.abs(phit).max(initial=0.0)) + \
+        float(np.abs(B).max(initial=0.0)) * float(np.abs(u).max(initial=0.0))
+    acc = rhs[dropped] - coef.T @ rhs[kept]
+    scale_a = 1.0 + float(np.abs(rhs).max(initial=0.0))
+    for k, i in enumerate(dropped):
+        own, row = names[i]
+        for level, res, scale in (("position", phi[i], 1.0), ("velocity", vel[i], scale_v),
+                                  ("acceleration", acc[k], scale_a)):
+            if abs(float(res)) > REDUNDANT_TOLERANCE * scale:
+                others = [names[kept[m]][0] for m in np.flatnonzero(big[:, k])]
+                raise SimulationError(
+                    f"joint {own!r}: row {row} depends on the rows of joint(s) "
+                    f"{', '.join(dict.fromkeys(others)) or '(none)'} at t = {t0:.6g} s but is "
+                    f"violated on {level} level (residual {float(res):.3e}) while they hold: "
+                    "the joints contradict each other, or the mechanism starts in a singular "
+                    "position", t0)
+    normal = _planar_normal(system, ev, c.R, B[dropped])
+    return Redundancy(rows=tuple(names[i][1] for i in dropped), joints=tuple(joints),
+                      planar_normal=normal)
+
+
+#: Largest difference between a joint's ``initial`` value and the assembled one, relative to
+#: max(1, |value|), accepted as met: the assembly meets the honored values to 1e-10, so only a
+#: value that the other joints do not allow (or one given to fewer digits) differs by more.
+INITIAL_TOLERANCE = 1e-4
+
+
+def unmet_initial_values(system, t0, c, u) -> list[str]:
+    """Joint ``initial`` values that the assembled state at t0 does not have.
+
+    A value that follows from the other joints (a closed loop, or a joint whose rows are
+    all redundant) is not imposed by the assembly; if it differs from the one the other
+    joints give, the run would silently start elsewhere. Velocities are compared only where
+    a non-zero rate was given (a missing ``velocity`` means zero, which a dependent joint
+    need not have); spherical joints' positions (a rotation vector, only a guess) are skipped.
+
+    Parameters
+    ----------
+    system
+        A finalized system.
+    t0
+        Time [s].
+    c, u
+        Assembled configuration and velocities.
+
+    Returns
+    -------
+    list of str
+        One sentence per unmet value, naming the joint and both values.
+    """
+    ev = system.evaluate(t0, c, u)
+    out = []
+    for j in system.joints:
+        if j.drive is not None or j.ndof == 0:
+            continue
+        vals, _, _, rates = ev.joint_coordinates(j)
+        for kind, target, got in (("position", j.position, vals), ("velocity", j.velocity, rates)):
+            if target is None or (kind == "position" and j.type == "spherical"):
+                continue
+            for k, want in enumerate(np.atleast_1d(target)):
+                want = float(want)
+                if kind == "velocity" and want == 0.0:
+                    continue
+                diff = float(got[k]) - want
+                unit = "rad" if k in j.angle_dofs else "m"
+                if kind == "position" and unit == "rad":
+                    diff = float(_wrap(diff))
+                if abs(diff) > INITIAL_TOLERANCE * max(1.0, abs(want)):
+                    unit += "/s" if kind == "velocity" else ""
+                    out.append(f"joint {j.name!r}: the other joints do not allow its initial "
+                               f"{kind} {want:.6g} {unit} ({j.coord_names[k]}), they give "
+                               f"{float(got[k]):.6g} {unit} at t = {t0:.6g} s (this coordinate "
+                               "follows from the other joints: remove the value or give a "
+                               "consistent one)")
+    return out
+
+
+def report_redundant_rows(red: Redundancy) -> None:
+    """Log the left-out rows: INFO for a planar loop's out-of-plane rows (expected), else WARNING."""
+    if not red.rows:
+        return
+    if red.planar_normal is not None:
+        n = ", ".join(f"{v:.3g}" for v in red.planar_normal + 0.0)
+        log.info("redundant constraint rows left out: %s (out-of-plane rows of a planar loop, "
+                 "normal [%s]; joints %s)", ", ".join(red.rows), n, ", ".join(red.joints))
+        return
+    log.warning("redundant constraint rows left out: %s (joints %s repeat each other's "
+                "constraints; the run enforces the first joints' rows only, see "
+                "docs/model-format.md, Redundant constraints)", ", ".join(red.rows),
+                ", ".join(red.joints))

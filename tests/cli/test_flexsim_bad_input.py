@@ -70,27 +70,28 @@ def test_api_options_out_of_range(tmp_path):
 
 
 # ------------------------------------------------------------------ initial conditions
-def test_inconsistent_initial_value_is_not_silent(tmp_path, capsys, caplog):
+def test_inconsistent_initial_value_is_not_silent(tmp_path, capsys):
     """The slide's displacement follows from the driven crank (3 m at t = 0): a value of 10 m
-    used to be dropped without a word; now a warning names the key, the value and what was used."""
+    used to be dropped without a word, then only warned about; now the run fails at t = 0
+    with a line naming the joint, the value and what the other joints give (issue 13 item 4)."""
     text = rigid_text().replace('body2 = "slider"\naxis = [1.0, 0.0, 0.0]',
                                 'body2 = "slider"\naxis = [1.0, 0.0, 0.0]\ninitial = { position = 10.0 }', 1)
     model = write(tmp_path, text)
-    with caplog.at_level(logging.WARNING, logger="flexsim.api"):
-        assert main(["run", str(model), "--no-plot"]) == 0
-    msgs = [r.getMessage() for r in caplog.records if r.name == "flexsim.api"]
-    assert len(msgs) == 1
-    assert "[joints.slide.initial.position]" in msgs[0] and "displacement = 10 m" in msgs[0]
-    assert "starts from 3 m" in msgs[0]
+    assert main(["run", str(model), "--no-plot"]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    (line,) = [ln for ln in err.splitlines() if ln.startswith("flexsim: error: ")]
+    assert str(model) in line and "at t = 0 s: joint 'slide'" in line
+    assert "initial position 10 m (displacement), they give 3 m" in line
 
 
 def test_consistent_initial_value_gives_no_warning(tmp_path, caplog):
     text = rigid_text().replace('body2 = "slider"\naxis = [1.0, 0.0, 0.0]',
                                 'body2 = "slider"\naxis = [1.0, 0.0, 0.0]\ninitial = { position = 3.0 }', 1)
-    with caplog.at_level(logging.WARNING, logger="flexsim.api"):
+    with caplog.at_level(logging.WARNING, logger="flexsim"):
         result = flexsim.load(write(tmp_path, text)).run(tmp_path / "r.h5", plot=False)
     assert result.ok
-    assert not [r for r in caplog.records if r.name == "flexsim.api"]
+    assert not [r for r in caplog.records if r.levelno >= logging.WARNING]
 
 
 # ------------------------------------------------------------------ output locations
