@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 
 
@@ -34,6 +35,13 @@ class _Bar:
 
     def close(self) -> None:
         self.bar.close()
+
+    @staticmethod
+    def logging():
+        """Context in which the console log handlers write through tqdm (above the bar)."""
+        from tqdm.contrib.logging import logging_redirect_tqdm
+
+        return logging_redirect_tqdm()
 
 
 def _fmt(value, fmt: str = "{:.3g}", unit: str = "") -> str:
@@ -83,7 +91,9 @@ def run(args: argparse.Namespace) -> int:
     settings = model.settings(**overrides)
     bar = _Bar(settings.t_end) if sys.stderr.isatty() else None
     try:
-        result = model.run(args.output, **overrides, progress=bar, plot=False if args.no_plot else None)
+        # log lines (e.g. the compile notice of a first run) above the bar, not glued to it
+        with bar.logging() if bar is not None else contextlib.nullcontext():
+            result = model.run(args.output, **overrides, progress=bar, plot=False if args.no_plot else None)
     finally:
         if bar is not None:
             bar.close()

@@ -139,6 +139,9 @@ class System:
             return
         if not self.bodies:
             raise FlexsimError("the system has no bodies")
+        from flexsim.compile_notice import install
+
+        install()  # one line on the terminal if the kernels below are compiled (cold cache)
         self.layout = Layout(self.bodies)
         self._frames: dict = {}
         self._world_kin: dict = {}
