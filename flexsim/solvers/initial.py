@@ -126,9 +126,7 @@ def elastic_locking_rows(system, t0, c, tol=1e-8) -> list[str]:
     rows = np.flatnonzero(system.active)
     names = []
     for i in _rows_adding_no_rank(B[:, rigid], tol):
-        full = int(rows[i])
-        j = int(np.searchsorted(system.row_start, full, side="right") - 1)
-        names.append(f"{system.joints[j].name}[{full - system.row_start[j]}]")
+        names.append(_row_name(system, int(rows[i]))[1])
     return names
 
 
@@ -329,6 +327,7 @@ class Redundancy:
 
 
 def _row_name(system, i: int) -> tuple[str, str]:
+    """``(joint name, "joint[row]")`` of row ``i`` of the full constraint vector."""
     j = int(np.searchsorted(system.row_start, i, side="right") - 1)
     name = system.joints[j].name
     return name, f"{name}[{i - system.row_start[j]}]"
