@@ -170,9 +170,14 @@ def assemble_positions(system, t0, c, tol=1e-10, maxit=50):
             delta *= 0.5 / step
         c = c.retract(delta, system.layout)
     phi = system.constraints(t0, c, full=True)[0]
+    worst = np.flatnonzero(np.abs(phi) > max(1e3 * tol, 1e-3 * float(np.abs(phi).max())))
+    rows = [_row_name(system, int(i)) for i in worst[np.argsort(-np.abs(phi[worst]))][:6]]
+    joints = ", ".join(dict.fromkeys(n for n, _ in rows))
     raise SimulationError(
         f"the position constraints could not be satisfied at t0 (residual {np.abs(phi).max():.3e} "
-        f"after {maxit} Newton steps): check the initial guesses, frames and axes", t0)
+        f"after {maxit} Newton steps; violated rows {', '.join(r for _, r in rows)} of joint(s) "
+        f"{joints}): the joints contradict each other, or check the initial guesses, frames "
+        "and axes", t0)
 
 
 def assemble_velocities(system, t0, c, u):

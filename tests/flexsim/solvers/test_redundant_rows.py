@@ -154,3 +154,16 @@ def test_singular_start_with_motion_is_an_error():
     s.add_joint(Joint("pin", "revolute", "rod", "tip", "slider", "origin", axis=Z))
     with pytest.raises(SimulationError, match=r"violated on acceleration level .*singular position"):
         initial_state(s)
+
+
+def test_contradicting_positions_name_the_joints():
+    """A weld at the origin and a slide whose guide runs 0.1 m beside it: no position meets
+    both, and the failure names the violated rows' joints (was: a bare residual)."""
+    s = System(gravity=[0.0, 0.0, -G])
+    s.add_world_frame("beside", position=[0.0, 0.1, 0.0])
+    s.add_body(RigidBody("block", MASS, [1e-3, 1e-3, 1e-3]))
+    s.add_joint(Joint("weld", "fixed", "world", "origin", "block", "origin"))
+    s.add_joint(Joint("slide", "prismatic", "world", "beside", "block", "origin", axis=X))
+    with pytest.raises(SimulationError, match=r"could not be satisfied at t0 .*violated rows "
+                                              r".*of joint\(s\) (weld, slide|slide, weld)\)"):
+        initial_state(s)
