@@ -37,6 +37,13 @@ class _Bar:
     def close(self) -> None:
         self.bar.close()
 
+    @staticmethod
+    def logging():
+        """Context in which the console log handlers write through tqdm (above the bar)."""
+        from tqdm.contrib.logging import logging_redirect_tqdm
+
+        return logging_redirect_tqdm()
+
 
 def _fmt(value, fmt: str = "{:.3g}", unit: str = "") -> str:
     try:
@@ -103,7 +110,8 @@ def run(args: argparse.Namespace) -> int:
     settings = model.settings(**overrides)
     bar = _Bar(settings.t_end) if sys.stderr.isatty() else None
     try:
-        with stop_on_signals():
+        # log lines (e.g. the compile notice of a first run) above the bar, not glued to it
+        with stop_on_signals(), (bar.logging() if bar is not None else contextlib.nullcontext()):
             result = model.run(args.output, **overrides, progress=bar, plot=False if args.no_plot else None)
     except RunInterrupted as exc:
         if bar is not None:
