@@ -159,6 +159,12 @@ def _krylov_basis(Kii, Mii, fac: Factor, k: int, start: np.ndarray,
                 C = MQ.view.T @ X
                 X -= Q.view @ C
                 MX -= MQ.view @ C
+        # unit columns first: the start block mixes translation and rotation constraint
+        # modes, whose sizes differ by the body's length [m] (1e-3 on a mm part), and the
+        # dependence cut below must not depend on that (units, body size)
+        d = np.sqrt(np.abs(np.einsum("ij,ij->j", X, MX)))
+        d[d == 0] = 1.0
+        X, MX = X / d, MX / d
         G = X.T @ MX
         w, U = np.linalg.eigh(0.5 * (G + G.T))
         good = w > 1e-12 * w.max()
@@ -240,7 +246,36 @@ class ModalResult:
     rigid_residual: float
 
 
-def second_step(cb: CBBasis, R: np.ndarray | None, clamp: np.ndarray | None) -> ModalResult:
+#: A mode counts as zero-energy (a mechanism or a loose part) when its w^2 is below this
+#: factor times the roundoff floor of the body's own rigid-body motions (:func:`rigid_floor`),
+#: which is 0 in exact arithmetic. Scale-free: floor and w^2 are both in 1/s^2 of the same
+#: model, so units and body size cancel. Measured (docs/fembs-reduce.md, "Zero-energy
+#: modes"): genuine first modes lie 64 (1000:1 bar held at one end, one element across)
+#: to 1e13 (cubes) above the floor, mm to 10 m alike; a loose part's rigid motion at
+#: -1.4 .. +0.5 times the floor (the lowest of its six modes).
+ZERO_ENERGY_FACTOR = 10.0
+
+
+def rigid_floor(K: sp.spmatrix, M: sp.spmatrix, R: np.ndarray) -> float:
+    """Roundoff floor [1/s^2] of w^2 for rigid-body motions R (n, 6) of the pencil (K, M).
+
+    Exactly ``K R = 0``; computed, ``r^T K r`` is a sum of products that cancel, with an
+    error of order ``eps |r|^T |K| |r|``. The floor is the largest of
+    ``eps |r_k|^T |K| |r_k| / (r_k^T M r_k)`` and of the computed Rayleigh quotients
+    ``|r_k^T K r_k| / (r_k^T M r_k)`` over the six motions: below it the model cannot
+    tell an elastic mode from a rigid or mechanism motion. Works in any coordinates in
+    which R is rigid motion (``u_bar``, or CB coordinates with dense K and M).
+    """
+    K = sp.csr_matrix(K) if sp.issparse(K) else np.asarray(K)
+    absK = abs(K)
+    m = np.einsum("ik,ik->k", R, M @ R)
+    e_abs = np.einsum("ik,ik->k", np.abs(R), absK @ np.abs(R))
+    e = np.abs(np.einsum("ik,ik->k", R, K @ R))
+    return float(np.max(np.maximum(np.finfo(float).eps * e_abs, e) / m))
+
+
+def second_step(cb: CBBasis, R: np.ndarray | None, clamp: np.ndarray | None,
+                floor: float = 0.0) -> ModalResult:
     """Modal analysis of the reduced model with the rigid-body modes removed.
 
     Parameters
@@ -248,12 +283,31 @@ def second_step(cb: CBBasis, R: np.ndarray | None, clamp: np.ndarray | None) -> 
     cb
         The Craig-Bampton basis.
     R
-        (ncb, 6) rigid-body modes in CB coordinates for a free frame: the modes
-        are sought in the M-orthogonal complement of span(R) (mean axes), or None.
+        (ncb, 6) rigid-body modes in CB coordinates (rigid master motions, interior
+        coordinates zero; translations [m], rotations [rad] about the frame origin).
+        Free frame: the modes are sought in the M-orthogonal complement of span(R)
+        (mean axes). Clamped frame: used only for the zero-energy test (may be None,
+        then that test uses ``floor`` and the roundoff of the eigenproblem alone).
     clamp
-        CB coordinates held at zero (the frame interface's master), or None.
+        CB coordinates held at zero (the frame interface's master), or None (free frame).
+    floor
+        Roundoff floor of w^2 [1/s^2] of the full model's rigid-body motions
+        (:func:`rigid_floor` of K_bar, M_bar), if known.
+
+    Raises
+    ------
+    ReductionError
+        A mode left whose w^2 is within ``ZERO_ENERGY_FACTOR`` of the rigid-body
+        motions' roundoff floor (:func:`rigid_floor`): a mechanism or a loose part.
     """
-    Kc, Mc = cb.K, cb.M
+    # Jacobi scaling by the mass diagonal: CB coordinates mix master translations [m],
+    # rotations [rad] and M-normalized interior amplitudes, whose masses differ by the
+    # body's length squared (1e-12 on a mm part in SI); unscaled, eigh's Cholesky of that
+    # mass matrix lost 1e-4 of the frequencies of a 1 mm cube. Scaled, it is unit-free.
+    dm = np.diag(cb.M).copy()
+    sc = 1.0 / np.sqrt(np.where(dm > 0, dm, 1.0))
+    Kc, Mc = cb.K * sc[:, None] * sc, cb.M * sc[:, None] * sc
+    R = None if R is None else R / sc[:, None]
     n = Kc.shape[0]
     resid = 0.0
     if clamp is not None:
@@ -267,7 +321,15 @@ def second_step(cb: CBBasis, R: np.ndarray | None, clamp: np.ndarray | None) -> 
     Kz = Z.T @ Kc @ Z
     Mz = Z.T @ Mc @ Z
     w2, Y = sla.eigh(0.5 * (Kz + Kz.T), 0.5 * (Mz + Mz.T))
-    if w2[0] <= 1e-8 * max(w2[-1], 1.0):
-        raise ReductionError(f"reduced model has a zero-energy mode left (w^2 = {w2[0]:.3e}) after "
-                             "removing the rigid-body modes: a mechanism or a loose part")
-    return ModalResult(Z @ Y, np.sqrt(w2), resid)
+    floor = max(floor, np.finfo(float).eps * abs(w2[-1]))
+    if R is not None:
+        floor = max(floor, rigid_floor(Kc, Mc, R))
+    log.debug("second step: lowest w^2 %.3e, rigid-body floor %.3e (ratio %.1e)", w2[0], floor,
+              w2[0] / floor if floor > 0 else np.inf)
+    if w2[0] <= ZERO_ENERGY_FACTOR * floor:
+        nz = int(np.sum(w2 <= ZERO_ENERGY_FACTOR * floor))
+        raise ReductionError(f"reduced model has {nz} zero-energy mode(s) left (lowest w^2 = {w2[0]:.3e} 1/s^2, "
+                             f"within {ZERO_ENERGY_FACTOR:.0e} of the rigid-body motions' roundoff {floor:.1e}) "
+                             "after removing the rigid-body modes: a mechanism or a loose part "
+                             "(a part of the body tied to no held interface?)")
+    return ModalResult(sc[:, None] * (Z @ Y), np.sqrt(w2), resid)

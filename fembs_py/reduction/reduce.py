@@ -21,7 +21,7 @@ import scipy.sparse as sp
 from ..errors import ReductionError
 from ..fe.model import FEModel, expand_mass
 from .coupling import Coupling, build_coupling
-from .craig_bampton import CBBasis, craig_bampton, second_step, truncated
+from .craig_bampton import CBBasis, craig_bampton, rigid_floor, second_step, truncated
 
 log = logging.getLogger(__name__)
 
@@ -222,13 +222,17 @@ def reduce_model(fe: FEModel, options: ReductionOptions = ReductionOptions(),
     origin = np.zeros(3) if options.frame == "free" else \
         cpl.interfaces[cpl.index(options.frame)].position.copy()
 
+    rigid_bar = rigid_modes_bar(cpl, mesh.points, origin)
+    rigid_b = rigid_bar[cpl.n_bar - cpl.n_boundary:]
+    floor = rigid_floor(K_bar, M_bar, rigid_bar)
+
     def modal(basis: CBBasis):
+        Rb = np.zeros((basis.V.shape[1], 6))
+        Rb[: cpl.n_boundary] = rigid_b
         if options.frame == "free":
-            Rb = np.zeros((basis.V.shape[1], 6))
-            Rb[: cpl.n_boundary] = rigid_modes_full(cpl, mesh.points, origin)[cpl.n_solid:]
-            return second_step(basis, Rb, None)
+            return second_step(basis, Rb, None, floor)
         clamp = cpl.master_bar(options.frame) - (cpl.n_bar - cpl.n_boundary)
-        return second_step(basis, None, clamp)
+        return second_step(basis, Rb, clamp, floor)
 
     n_max = max(cpl.n_bar - cpl.n_boundary - 2, 1)
     while True:
