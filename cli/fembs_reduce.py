@@ -28,7 +28,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--damping", type=float, default=0.0, help="modal damping ratio zeta for De (default 0)")
     p.add_argument("--nodes", type=int, default=0, metavar="N",
                    help="add N spread-out surface nodes as SID output nodes")
-    p.add_argument("--fixed-modes", type=int, help="interior CB basis size (default max(30, 4 x modes))")
+    # basis choice (issue 14.3): keep these two together
+    p.add_argument("--basis", choices=["krylov", "hcb"], default="krylov",
+                   help="interior basis: krylov (grown until the kept band has converged; default) or hcb "
+                   "(classical Hurty-Craig-Bampton: static constraint modes + --fixed-modes N fixed-interface "
+                   "normal modes, exactly; --modes then optional, default all)")
+    p.add_argument("--fixed-modes", type=int, help="interior CB basis size (default max(30, 4 x modes)); with "
+                   "--basis hcb the number of fixed-interface normal modes (required)")
     p.add_argument("--no-validate", action="store_true", help="skip the full-model validation")
     p.add_argument("--no-surface", action="store_true", help="do not store the surface mesh")
     p.add_argument("--frm", action="append", default=[], metavar="INTERFACE[:DIRS]",
@@ -92,9 +98,12 @@ def run(args) -> int:
         read_mesh(args.mesh)  # raises the reader's 'no such mesh file' / 'is a directory' error
     out = _output(args)
     _check_numbers(args)
-    modes = None if args.fmax is not None else (DEFAULT_MODES if args.modes is None else args.modes)
+    if args.basis == "hcb" and args.fixed_modes is None:
+        raise FembsError("--basis hcb needs --fixed-modes N (the number of fixed-interface normal modes)")
+    default_modes = None if args.basis == "hcb" else DEFAULT_MODES  # hcb: every mode of its basis
+    modes = None if args.fmax is not None else (default_modes if args.modes is None else args.modes)
     opts = ReductionOptions(modes=modes, fmax=args.fmax, frame=args.frame, coupling=args.coupling,
-                            n_fixed=args.fixed_modes)
+                            n_fixed=args.fixed_modes, basis=args.basis)
     t0 = time.perf_counter()
     tty = sys.stderr.isatty()
 
@@ -113,8 +122,8 @@ def run(args) -> int:
     print(f"  mesh      {mesh.n_nodes} nodes, {mesh.n_elements} tet{10 if mesh.order == 2 else 4}, "
           f"{red.fe.n_dofs} DOFs, mass {res.sid.mass:.6g} kg")
     print(f"  coupling  {red.coupling.kind}, interfaces " + ", ".join(i.name for i in red.coupling.interfaces))
-    print(f"  frame     {red.frame}; CB basis {red.coupling.n_boundary} constraint + "
-          f"{len(red.cb.fixed_frequencies)} interior vectors")
+    print(f"  frame     {red.frame}; CB basis ({opts.basis}) {red.coupling.n_boundary} constraint + "
+          f"{len(red.cb.fixed_frequencies)} {'fixed-interface modes' if opts.basis == 'hcb' else 'interior vectors'}")
     kinds = res.frm.kinds if res.frm is not None else ("eigen",) * red.nq
     print(f"  modes     {red.nq}" + (f" ({res.frm.n_frm} frequency-response modes)" if res.frm else ""))
     rep = res.validation

@@ -112,13 +112,23 @@ def craig_bampton(K: sp.csr_matrix, M: sp.csr_matrix, nb: int, n_fixed: int,
                    start.shape[1] if method == "krylov" else 1)
 
 
+#: Up to this many interior DOFs, more than a quarter of them as fixed-interface modes are
+#: computed densely (LAPACK, ~10 s at 4000): ARPACK needs k well below the matrix size.
+DENSE_FIXED_MAX = 4000
+
+
 def _fixed_modes(Kii, Mii, fac: Factor, k: int, f_fixed: float | None) -> tuple[np.ndarray, np.ndarray]:
     from scipy.sparse.linalg import eigsh
 
     ni = Kii.shape[0]
     op = fac.operator()
     while True:
-        w2, phi = eigsh(Kii.operator(), k=k, M=Mii.operator(), sigma=0.0, OPinv=op, which="LM")
+        if k > ni // 4 and ni <= DENSE_FIXED_MAX:
+            eye = np.eye(ni)
+            Kd, Md = Kii @ eye, Mii @ eye
+            w2, phi = sla.eigh(0.5 * (Kd + Kd.T), 0.5 * (Md + Md.T), subset_by_index=[0, k - 1])
+        else:
+            w2, phi = eigsh(Kii.operator(), k=k, M=Mii.operator(), sigma=0.0, OPinv=op, which="LM")
         order = np.argsort(w2)
         w2, phi = w2[order], phi[:, order]
         f = np.sqrt(np.clip(w2, 0, None)) / (2 * np.pi)
@@ -320,7 +330,7 @@ def second_step(cb: CBBasis, R: np.ndarray | None, clamp: np.ndarray | None,
         Z = sla.null_space((Mc @ R).T)
     Kz = Z.T @ Kc @ Z
     Mz = Z.T @ Mc @ Z
-    w2, Y = sla.eigh(0.5 * (Kz + Kz.T), 0.5 * (Mz + Mz.T))
+    w2, Y = _pencil_modes(0.5 * (Kz + Kz.T), 0.5 * (Mz + Mz.T))
     floor = max(floor, np.finfo(float).eps * abs(w2[-1]))
     if R is not None:
         floor = max(floor, rigid_floor(Kc, Mc, R))
@@ -333,3 +343,29 @@ def second_step(cb: CBBasis, R: np.ndarray | None, clamp: np.ndarray | None,
                              "after removing the rigid-body modes: a mechanism or a loose part "
                              "(a part of the body tied to no held interface?)")
     return ModalResult(sc[:, None] * (Z @ Y), np.sqrt(w2), resid)
+
+
+#: Directions of the (Jacobi-scaled, unit-diagonal) reduced mass below this fraction of its
+#: largest eigenvalue are numerically dependent basis vectors and dropped.
+DEPENDENT_TOL = 1e-10
+
+
+def _pencil_modes(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenpairs of (K, M), dropping numerically dependent directions of M if any.
+
+    A large Krylov basis (hundreds of vectors on a few-thousand-DOF mesh) exhausts the
+    space it can reach, and its last vectors are then dependent: M is no longer positive
+    definite in floating point, and a plain Cholesky fails. The eigenvectors of M with
+    eigenvalues above ``DEPENDENT_TOL`` of its largest give an M-orthonormal basis of
+    what is independent; the modes are sought there (fewer than the basis has columns).
+    """
+    try:
+        return sla.eigh(K, M)
+    except np.linalg.LinAlgError:
+        pass
+    s, U = np.linalg.eigh(M)
+    keep = s > DEPENDENT_TOL * s.max()
+    T = U[:, keep] / np.sqrt(s[keep])
+    w2, Y = np.linalg.eigh(T.T @ K @ T)
+    log.info("reduced basis numerically dependent: %d of %d directions independent", int(keep.sum()), len(s))
+    return w2, T @ Y

@@ -27,6 +27,15 @@ log = logging.getLogger(__name__)
 
 #: Default number of kept modes when neither ``modes`` nor ``fmax`` is given.
 DEFAULT_MODES = 10
+#: Interior bases: the converged default, and the classical Hurty-Craig-Bampton one.
+BASES = ("krylov", "hcb")
+#: Most interior vectors ``fmax`` may grow the basis to when the band is not bracketed
+#: (every Ritz frequency below fmax); each doubling of the basis is one step, so at most
+#: ~6 steps from the default 40 vectors.
+FMAX_MAX_VECTORS = 2000
+#: The default basis starts with 4 interior vectors per kept mode (``n_fixed`` default) and
+#: must have room to check the band: more modes than ``n_max / 4`` are refused up front.
+KRYLOV_VECTORS_PER_MODE = 4
 #: The kept frequencies from the CB basis and from the basis without its top quarter
 #: must agree this well, else the basis is doubled (the band's error is then ~1e-6 or less).
 CONVERGENCE_RTOL = 1e-5
@@ -53,6 +62,13 @@ class ReductionOptions:
     cb_method
         ``"krylov"`` (block Krylov Ritz vectors, default) or ``"modes"`` (exact
         fixed-interface normal modes by ARPACK).
+    basis
+        ``"krylov"`` (default: the interior basis grows until the kept band has
+        converged, ``cb_method`` says which vectors) or ``"hcb"``: the classical
+        Hurty-Craig-Bampton basis, exactly the static constraint modes of the
+        interfaces plus ``n_fixed`` fixed-interface normal modes (required), nothing
+        added. Its modes are those of that basis; ``modes=None`` keeps all of them
+        (6 per interface + n_fixed - 6 rigid or held frame DOFs).
     """
 
     modes: int | None = DEFAULT_MODES
@@ -61,14 +77,21 @@ class ReductionOptions:
     coupling: str = "rbe2"
     n_fixed: int | None = None
     cb_method: str = "krylov"
+    basis: str = "krylov"
 
     def __post_init__(self) -> None:
+        if self.basis not in BASES:
+            raise ReductionError(f"unknown basis {self.basis!r}: expected one of {BASES}")
         if self.fmax is not None and not (math.isfinite(self.fmax) and self.fmax > 0):
             raise ReductionError(f"fmax must be a positive, finite frequency in Hz, got {self.fmax!r}")
-        if self.fmax is None and (self.modes is None or self.modes < 1):
+        hcb_all = self.basis == "hcb" and self.modes is None
+        if self.fmax is None and not hcb_all and (self.modes is None or self.modes < 1):
             raise ReductionError(f"modes must be a positive count, got {self.modes!r}")
         if self.n_fixed is not None and self.n_fixed < 1:
             raise ReductionError(f"n_fixed (interior vectors) must be a positive count or None, got {self.n_fixed!r}")
+        if self.basis == "hcb" and self.n_fixed is None:
+            raise ReductionError("basis 'hcb' needs the number of fixed-interface normal modes (n_fixed, "
+                                 "--fixed-modes N)")
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,8 +239,8 @@ def reduce_model(fe: FEModel, options: ReductionOptions = ReductionOptions(),
     M_bar = cpl.project(expand_mass(fe.m))
     timings["coupling"] = time.perf_counter() - t
 
-    guess = options.modes if options.fmax is None else 10
-    n_fixed = options.n_fixed or max(30, 4 * guess)
+    guess = options.modes if options.fmax is None and options.modes is not None else 10
+    n_fixed = options.n_fixed or max(30, KRYLOV_VECTORS_PER_MODE * guess)
     cb = None
     origin = np.zeros(3) if options.frame == "free" else \
         cpl.interfaces[cpl.index(options.frame)].position.copy()
@@ -235,31 +258,63 @@ def reduce_model(fe: FEModel, options: ReductionOptions = ReductionOptions(),
         return second_step(basis, Rb, clamp, floor)
 
     n_max = max(cpl.n_bar - cpl.n_boundary - 2, 1)
+    check_mode_count(options, cpl.n_bar, cpl.n_boundary, n_max, mesh.source)
+    hcb = options.basis == "hcb"
+    method = "modes" if hcb else options.cb_method
+    f_top = None  # highest frequency of the FE model, estimated only if fmax needs it
+    cap = min(n_max, FMAX_MAX_VECTORS)
     while True:
         note("craig-bampton")
         t = time.perf_counter()
-        f_fixed = None if options.fmax is None else 3.0 * options.fmax
-        cb = craig_bampton(K_bar, M_bar, cpl.n_boundary, min(n_fixed, n_max), f_fixed, options.cb_method,
-                           reuse=cb)
+        f_fixed = None if options.fmax is None or hcb else 3.0 * options.fmax
+        cb = craig_bampton(K_bar, M_bar, cpl.n_boundary, min(n_fixed, n_max), f_fixed, method, reuse=cb)
         timings["craig-bampton"] = timings.get("craig-bampton", 0.0) + time.perf_counter() - t
 
         note("modal analysis")
         t = time.perf_counter()
         res = modal(cb)
         f = res.omega / (2 * np.pi)
+        n_int = cb.V.shape[1] - cb.nb
         if options.fmax is not None:
             nq = int(np.searchsorted(f, options.fmax, side="right"))
             if nq == 0:
                 raise ReductionError(f"no elastic mode up to fmax = {options.fmax:g} Hz; "
                                      f"the first is at {f[0]:.4g} Hz")
         else:
-            nq = options.modes
+            nq = len(f) if options.modes is None else options.modes
             if nq > len(f):
-                raise ReductionError(f"asked for {nq} modes but the reduced model has only {len(f)}")
+                raise ReductionError(f"asked for {nq} modes but this reduced basis resolves only {len(f)} "
+                                     f"independent ones ({cb.nb} constraint + {n_int} interior vectors, "
+                                     f"{'hcb' if hcb else options.cb_method}); ask for at most {len(f)}"
+                                     + ("" if hcb else "; --basis hcb --fixed-modes N gives exact "
+                                        "fixed-interface modes instead"))
+        if hcb:
+            timings["modal analysis"] = timings.get("modal analysis", 0.0) + time.perf_counter() - t
+            break  # the classical basis as it is: no convergence check, no growth
+        if options.fmax is not None and nq == len(f) and options.n_fixed is None:
+            # fmax not bracketed: every Ritz frequency of the basis is below it
+            timings["modal analysis"] = timings.get("modal analysis", 0.0) + time.perf_counter() - t
+            if f_top is None:
+                note("highest frequency")
+                f_top = highest_frequency(K_bar, M_bar)
+            if options.fmax >= f_top:
+                raise ReductionError(
+                    f"fmax = {options.fmax:g} Hz is above the highest frequency this FE model resolves "
+                    f"(~{f_top:.4g} Hz, element level: all {cpl.n_bar - 6} elastic modes of the coupled model "
+                    f"lie below it); give --modes N or an fmax below the model's highest frequency")
+            if n_int >= cap:
+                raise ReductionError(
+                    f"fmax = {options.fmax:g} Hz: the band is not closed with the basis size cap reached "
+                    f"({n_int} interior vectors: all {len(f)} modes of the reduced model, up to {f[-1]:.4g} Hz, "
+                    f"lie below fmax; the FE model resolves up to ~{f_top:.4g} Hz); give --modes N or a lower "
+                    "--fmax")
+            log.info("fmax %.4g Hz above every Ritz frequency (top %.4g Hz) of %d interior vectors; doubling",
+                     options.fmax, f[-1], n_int)
+            n_fixed = min(2 * n_int, cap)
+            continue
         # A-posteriori convergence of the band: the same second step on the nested basis
         # one Krylov block smaller (or 3/4 of the exact modes) must agree to
         # CONVERGENCE_RTOL, else the basis grows by a block.
-        n_int = cb.V.shape[1] - cb.nb
         step = cb.block if cb.method == "krylov" else max(n_int // 4, 1)
         coarse = modal(truncated(cb, max(n_int - step, 0)))
         nc = min(nq, len(coarse.omega))
@@ -275,3 +330,65 @@ def reduce_model(fe: FEModel, options: ReductionOptions = ReductionOptions(),
     log.info("kept %d modes, %.4g .. %.4g Hz", nq, f[0], f[nq - 1])
     return Reduction(fe, cpl, K_bar, M_bar, cb, options.frame, origin, res.X[:, :nq], res.omega[:nq],
                      res.rigid_residual, options, timings)
+
+
+def check_mode_count(options: ReductionOptions, n_bar: int, nb: int, n_max: int, source: str = "") -> None:
+    """Refuse, before any factorization, more modes than the mesh and the basis can give.
+
+    The coupled model has ``n_bar - 6`` elastic modes (free: six rigid-body modes; held:
+    the frame master's six DOFs). The default basis needs ``KRYLOV_VECTORS_PER_MODE``
+    interior vectors per kept mode (its band check), at most ``n_max`` (all interior DOFs
+    but two, the eigensolvers' limit); the HCB basis holds exactly ``n_fixed``
+    fixed-interface modes, at most ``n_max`` (:func:`max_fixed_modes`). Less the six
+    rigid or held DOFs.
+
+    Raises
+    ------
+    ReductionError
+        ``modes`` or ``n_fixed`` above those counts, naming the most this mesh allows.
+    """
+    where = f"{source}: " if source else ""
+    n_fix_max = max_fixed_modes(n_max)
+    hcb_most = min(n_bar - 6, nb - 6 + n_fix_max)
+    if options.basis == "hcb":
+        if options.n_fixed > n_fix_max:
+            raise ReductionError(f"{where}--fixed-modes {options.n_fixed}: this mesh has {n_max + 2} interior DOFs "
+                                 f"after coupling, so at most {n_fix_max} fixed-interface normal modes")
+        most = nb - 6 + options.n_fixed
+        what = f"the HCB basis ({nb} constraint modes + {options.n_fixed} fixed-interface modes - 6)"
+        hint = ""
+    else:
+        most = min(n_bar - 6, nb - 6 + n_max // KRYLOV_VECTORS_PER_MODE)
+        what = (f"this mesh with the krylov basis ({n_bar} DOFs after coupling, {nb} of them interface masters; "
+                f"{KRYLOV_VECTORS_PER_MODE} interior vectors per mode)")
+        hint = f"; --basis hcb --fixed-modes N gives up to {hcb_most} (N up to {n_fix_max})"
+    if options.fmax is None and options.modes is not None and options.modes > most:
+        raise ReductionError(f"{where}--modes {options.modes}: {what} gives at most {most} elastic modes{hint}")
+
+
+def max_fixed_modes(n_max: int) -> int:
+    """Most fixed-interface modes the HCB basis computes: every interior direction but two
+    (dense eigensolver) up to ``DENSE_FIXED_MAX`` interior DOFs, a quarter beyond (ARPACK)."""
+    from .craig_bampton import DENSE_FIXED_MAX
+
+    return n_max if n_max + 2 <= DENSE_FIXED_MAX else (n_max + 2) // 4
+
+
+def highest_frequency(K: sp.spmatrix, M: sp.spmatrix) -> float:
+    """Highest eigenfrequency [Hz] of the pencil (K, M), to ~1 % (ARPACK on M^-1 K).
+
+    One factorization of M (positive definite) and a few Lanczos steps: the top of an FE
+    spectrum (element-level modes) is what the mesh resolves at all.
+    """
+    from scipy.sparse.linalg import ArpackNoConvergence, eigsh
+
+    from .solver import factorize
+
+    fac = factorize(sp.csr_matrix(M), label="coupled mass matrix")
+    n = K.shape[0]
+    try:
+        lam = eigsh(sp.csr_matrix(K), k=1, M=sp.csr_matrix(M), Minv=fac.operator(), which="LA", tol=1e-3,
+                    maxiter=max(300, n // 10), ncv=min(n - 1, 30), v0=np.ones(n), return_eigenvectors=False)
+    except ArpackNoConvergence as exc:
+        lam = exc.eigenvalues if len(exc.eigenvalues) else np.array([np.inf])
+    return float(np.sqrt(max(float(np.max(lam)), 0.0)) / (2 * np.pi))

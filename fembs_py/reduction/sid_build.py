@@ -106,7 +106,9 @@ def build_sid(red: Reduction, *, damping: float | np.ndarray = 0.0, output_nodes
         "frame": opts.frame,
         "frame_origin": " ".join(f"{v:.9g}" for v in red.frame_origin) + " m (mesh frame)",
         "coupling": red.coupling.kind,
-        "modes": str(opts.modes) if opts.fmax is None else f"fmax={opts.fmax:g} Hz",
+        "modes": (str(opts.modes) if opts.modes is not None else "all") if opts.fmax is None
+        else f"fmax={opts.fmax:g} Hz",
+        "basis": opts.basis,
         "fixed_interface_modes": str(len(red.cb.fixed_frequencies)),
         "damping": str(np.atleast_1d(damping).tolist()),
     }
