@@ -140,6 +140,8 @@ def run(args) -> int:
         kinds_lc = sorted({c.kind for c in cases})
         print(f"  geometric stiffness: {len(cases)} unit load cases ("
               + ", ".join(f"{sum(c.kind == k for c in cases)} {k}" for k in kinds_lc) + ")")
+    if rep is None and not args.no_validate:
+        print(f"  validation: {res.sid.provenance.get('validation', 'not validated')}")
     if rep is not None:
         import numpy as np
 

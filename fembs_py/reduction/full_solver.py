@@ -31,6 +31,12 @@ from .craig_bampton import CBBasis, ColumnBuffer
 log = logging.getLogger(__name__)
 #: Largest residual accepted when it stops decreasing: eigenvalues then err by ~1e-8.
 STALL_TOL = 1e-4
+#: A Ritz pair whose relative residual is within this factor of the roundoff floor of the
+#: product K x (``eps ||K||_1 |x| / |K x|`` of the lowest wanted pair) counts as converged:
+#: no Krylov step can reduce it further. Measured: on a 1 m x 1 mm x 1 mm bar (floor 5.9e-4)
+#: the residuals stay at 1e-4 .. 4e-2 however large the space; on compact bodies the floor
+#: is ~1e-12 and the 1e-6 tolerance decides.
+RESIDUAL_FLOOR_FACTOR = 10.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,6 +129,7 @@ class FullSolver:
         the solves (cond(K) eps ~ 1e-8) keeps the residual from going much below 1e-7.
         """
         n = self.K.shape[0]
+        norm_K = float(abs(self.K).sum(axis=0).max())
         rng = np.random.default_rng(1)
         # Random guard columns keep every mode reachable even if ``start`` misses one.
         X = rng.standard_normal((n, max(nev + 4, 8) if start is None else 6))
@@ -161,9 +168,21 @@ class FullSolver:
             if self.R is None:
                 r[self.clamped] = 0.0  # reactions of the support, not residuals
             rel = np.linalg.norm(r, axis=0) / np.maximum(np.linalg.norm(kx, axis=0), 1e-300)
+            # roundoff floor of the relative residual: forming K x rounds to eps |K| |x|, and the
+            # solves that build the space err along the softest mode by as much, which then
+            # pollutes every Ritz pair alike: the lowest pair's floor bounds them all
+            floor = np.finfo(float).eps * norm_K * np.max(
+                np.linalg.norm(xs, axis=0) / np.maximum(np.linalg.norm(kx, axis=0), 1e-300))
             if log.isEnabledFor(logging.DEBUG):
-                log.debug("full-model eigenpairs: %d vectors, residuals %s", Qb.n, np.array2string(rel, precision=1))
-            if len(lam) >= nev and np.all(rel <= tol):
+                log.debug("full-model eigenpairs: %d vectors, residuals %s (roundoff floor %.1e)", Qb.n,
+                          np.array2string(rel, precision=1), floor)
+            # scale-free: a residual within RESIDUAL_FLOOR_FACTOR of what forming K x can
+            # resolve at all (eps |K| |x| / |K x|: ~eps on compact bodies, ~1e-4 on a 1000:1
+            # bar, whose first w^2 is ~1e-13 of the element-level ones) is converged
+            if len(lam) >= nev and np.all(rel <= max(tol, RESIDUAL_FLOOR_FACTOR * floor)):
+                if np.any(rel > tol):
+                    log.info("full-model eigenpairs: residuals %.1e at the roundoff floor of K x (%.1e)",
+                             rel.max(), floor)
                 return lam[:nev], xs
             if len(lam) >= nev and rel.max() <= STALL_TOL and rel.max() >= 0.5 * best:
                 # roundoff floor reached (thin or stiff parts raise cond(K)): the Rayleigh

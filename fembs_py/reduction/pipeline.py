@@ -115,10 +115,18 @@ def run_reduce(mesh_path: str | Path, *, material: str | None = None, order: int
                              cutoff_hz=cutoff)
     # with FRMs only the eigenmodes' band has full-model counterparts to solve for
     n_freq = None if frm_res is None else int(np.sum(np.asarray(frm_res.kinds) == "eigen"))
-    rep = stage("validate", validate_reduction, red, n_freq=n_freq or None) if validate else None
+    prov = {"element_order": str(fe.mesh.order)}
+    rep = None
+    if validate:
+        try:
+            rep = stage("validate", validate_reduction, red, n_freq=n_freq or None)
+        except ReductionError as exc:
+            # the reduction itself is fine: write the SID, marked as not validated
+            log.warning("validation against the full FE model failed (%s); the SID is written without "
+                        "a validation table, marked 'not validated'", exc)
+            prov["validation"] = f"not validated: {exc}"
     if rep is not None and frm_res is not None:
         rep = eigen_band(rep, frm_res.kinds)
-    prov = {"element_order": str(fe.mesh.order)}
     if frm_res is not None:
         prov.update(frm=" ".join(frm), frm_shift_hz=f"{frm_res.shift:.9g}",
                     frm_cutoff_hz=f"{frm_res.cutoff:.9g}",
