@@ -59,6 +59,7 @@ class ReductionOptions:
     n_fixed
         Interior vectors of the CB basis; None: max(30, 4 * kept modes), which kept
         the band within 1e-5 of the full model in our tests (docs/fembs-reduce.md).
+        With ``basis="hcb"`` the number of fixed-interface normal modes (required).
     cb_method
         ``"krylov"`` (block Krylov Ritz vectors, default) or ``"modes"`` (exact
         fixed-interface normal modes by ARPACK).
@@ -117,7 +118,8 @@ class Reduction:
     omega
         Kept eigen-angular-frequencies [rad/s], (nq,).
     rigid_residual
-        |Kcb R| / (|Kcb| |R|) of the rigid-body modes (free frame): ~1e-12 on compact
+        |Kcb R| / (|Kcb| |R|) of the rigid-body modes (free frame; CB coordinates
+        Jacobi-scaled by the mass diagonal, see ``second_step``): ~1e-12 on compact
         bodies, up to ~1e-6 on thin, ill-conditioned ones (4.4e-7 on the NAFEMS FV12 plate,
         whose reduced frequencies still equal the full model's to 6e-8).
     options
