@@ -31,7 +31,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--damping", type=float, default=0.0, help="modal damping ratio zeta for De (default 0)")
     p.add_argument("--nodes", type=int, default=0, metavar="N",
                    help="add N spread-out surface nodes as SID output nodes")
-    p.add_argument("--fixed-modes", type=int, help="interior CB basis size (default max(30, 4 x modes))")
+    # basis choice (issue 14.3): keep these two together
+    p.add_argument("--basis", choices=["krylov", "hcb"], default="krylov",
+                   help="interior basis: krylov (grown until the kept band has converged; default) or hcb "
+                   "(classical Hurty-Craig-Bampton: static constraint modes + --fixed-modes N fixed-interface "
+                   "normal modes, exactly; --modes then optional, default all)")
+    p.add_argument("--fixed-modes", type=int, help="interior CB basis size (default max(30, 4 x modes)); with "
+                   "--basis hcb the number of fixed-interface normal modes (required)")
     p.add_argument("--no-validate", action="store_true", help="skip the full-model validation")
     p.add_argument("--no-surface", action="store_true", help="do not store the surface mesh")
     p.add_argument("--frm", action="append", default=[], metavar="INTERFACE[:DIRS]",
@@ -95,13 +101,16 @@ def run(args) -> int:
         read_mesh(args.mesh)  # raises the reader's 'no such mesh file' / 'is a directory' error
     out = _output(args)
     _check_numbers(args)
-    modes = None if args.fmax is not None else (DEFAULT_MODES if args.modes is None else args.modes)
+    if args.basis == "hcb" and args.fixed_modes is None:
+        raise FembsError("--basis hcb needs --fixed-modes N (the number of fixed-interface normal modes)")
+    default_modes = None if args.basis == "hcb" else DEFAULT_MODES  # hcb: every mode of its basis
+    modes = None if args.fmax is not None else (default_modes if args.modes is None else args.modes)
     from fembs_py.reduction.coupling import parse_coupling_spec
 
     coupling = ",".join(args.coupling) or "rbe2"
     parse_coupling_spec(coupling)  # a bad --coupling fails before any work
     opts = ReductionOptions(modes=modes, fmax=args.fmax, frame=args.frame, coupling=coupling,
-                            n_fixed=args.fixed_modes)
+                            n_fixed=args.fixed_modes, basis=args.basis)
     t0 = time.perf_counter()
     tty = sys.stderr.isatty()
 
@@ -122,8 +131,8 @@ def run(args) -> int:
           + (f", {mesh.n_reoriented} element(s) reoriented" if mesh.n_reoriented else "")
           + ("" if args.units == "m-kg-s" else f" (read in {args.units}, SI here)"))
     print(f"  coupling  {red.coupling.kind}, interfaces " + ", ".join(i.name for i in red.coupling.interfaces))
-    print(f"  frame     {red.frame}; CB basis {red.coupling.n_boundary} constraint + "
-          f"{len(red.cb.fixed_frequencies)} interior vectors")
+    print(f"  frame     {red.frame}; CB basis ({opts.basis}) {red.coupling.n_boundary} constraint + "
+          f"{len(red.cb.fixed_frequencies)} {'fixed-interface modes' if opts.basis == 'hcb' else 'interior vectors'}")
     kinds = res.frm.kinds if res.frm is not None else ("eigen",) * red.nq
     print(f"  modes     {red.nq}" + (f" ({res.frm.n_frm} frequency-response modes)" if res.frm else ""))
     rep = res.validation
@@ -140,6 +149,8 @@ def run(args) -> int:
         kinds_lc = sorted({c.kind for c in cases})
         print(f"  geometric stiffness: {len(cases)} unit load cases ("
               + ", ".join(f"{sum(c.kind == k for c in cases)} {k}" for k in kinds_lc) + ")")
+    if rep is None and not args.no_validate:
+        print(f"  validation: {res.sid.provenance.get('validation', 'not validated')}")
     if rep is not None:
         import numpy as np
 

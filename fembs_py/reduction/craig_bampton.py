@@ -112,13 +112,23 @@ def craig_bampton(K: sp.csr_matrix, M: sp.csr_matrix, nb: int, n_fixed: int,
                    start.shape[1] if method == "krylov" else 1)
 
 
+#: Up to this many interior DOFs, more than a quarter of them as fixed-interface modes are
+#: computed densely (LAPACK, ~10 s at 4000): ARPACK needs k well below the matrix size.
+DENSE_FIXED_MAX = 4000
+
+
 def _fixed_modes(Kii, Mii, fac: Factor, k: int, f_fixed: float | None) -> tuple[np.ndarray, np.ndarray]:
     from scipy.sparse.linalg import eigsh
 
     ni = Kii.shape[0]
     op = fac.operator()
     while True:
-        w2, phi = eigsh(Kii.operator(), k=k, M=Mii.operator(), sigma=0.0, OPinv=op, which="LM")
+        if k > ni // 4 and ni <= DENSE_FIXED_MAX:
+            eye = np.eye(ni)
+            Kd, Md = Kii @ eye, Mii @ eye
+            w2, phi = sla.eigh(0.5 * (Kd + Kd.T), 0.5 * (Md + Md.T), subset_by_index=[0, k - 1])
+        else:
+            w2, phi = eigsh(Kii.operator(), k=k, M=Mii.operator(), sigma=0.0, OPinv=op, which="LM")
         order = np.argsort(w2)
         w2, phi = w2[order], phi[:, order]
         f = np.sqrt(np.clip(w2, 0, None)) / (2 * np.pi)
@@ -159,6 +169,12 @@ def _krylov_basis(Kii, Mii, fac: Factor, k: int, start: np.ndarray,
                 C = MQ.view.T @ X
                 X -= Q.view @ C
                 MX -= MQ.view @ C
+        # unit columns first: the start block mixes translation and rotation constraint
+        # modes, whose sizes differ by the body's length [m] (1e-3 on a mm part), and the
+        # dependence cut below must not depend on that (units, body size)
+        d = np.sqrt(np.abs(np.einsum("ij,ij->j", X, MX)))
+        d[d == 0] = 1.0
+        X, MX = X / d, MX / d
         G = X.T @ MX
         w, U = np.linalg.eigh(0.5 * (G + G.T))
         good = w > 1e-12 * w.max()
@@ -240,7 +256,36 @@ class ModalResult:
     rigid_residual: float
 
 
-def second_step(cb: CBBasis, R: np.ndarray | None, clamp: np.ndarray | None) -> ModalResult:
+#: A mode counts as zero-energy (a mechanism or a loose part) when its w^2 is below this
+#: factor times the roundoff floor of the body's own rigid-body motions (:func:`rigid_floor`),
+#: which is 0 in exact arithmetic. Scale-free: floor and w^2 are both in 1/s^2 of the same
+#: model, so units and body size cancel. Measured (docs/fembs-reduce.md, "Zero-energy
+#: modes"): genuine first modes lie 64 (1000:1 bar held at one end, one element across)
+#: to 1e13 (cubes) above the floor, mm to 10 m alike; a loose part's rigid motion at
+#: -1.4 .. +0.5 times the floor (the lowest of its six modes).
+ZERO_ENERGY_FACTOR = 10.0
+
+
+def rigid_floor(K: sp.spmatrix, M: sp.spmatrix, R: np.ndarray) -> float:
+    """Roundoff floor [1/s^2] of w^2 for rigid-body motions R (n, 6) of the pencil (K, M).
+
+    Exactly ``K R = 0``; computed, ``r^T K r`` is a sum of products that cancel, with an
+    error of order ``eps |r|^T |K| |r|``. The floor is the largest of
+    ``eps |r_k|^T |K| |r_k| / (r_k^T M r_k)`` and of the computed Rayleigh quotients
+    ``|r_k^T K r_k| / (r_k^T M r_k)`` over the six motions: below it the model cannot
+    tell an elastic mode from a rigid or mechanism motion. Works in any coordinates in
+    which R is rigid motion (``u_bar``, or CB coordinates with dense K and M).
+    """
+    K = sp.csr_matrix(K) if sp.issparse(K) else np.asarray(K)
+    absK = abs(K)
+    m = np.einsum("ik,ik->k", R, M @ R)
+    e_abs = np.einsum("ik,ik->k", np.abs(R), absK @ np.abs(R))
+    e = np.abs(np.einsum("ik,ik->k", R, K @ R))
+    return float(np.max(np.maximum(np.finfo(float).eps * e_abs, e) / m))
+
+
+def second_step(cb: CBBasis, R: np.ndarray | None, clamp: np.ndarray | None,
+                floor: float = 0.0) -> ModalResult:
     """Modal analysis of the reduced model with the rigid-body modes removed.
 
     Parameters
@@ -248,12 +293,31 @@ def second_step(cb: CBBasis, R: np.ndarray | None, clamp: np.ndarray | None) -> 
     cb
         The Craig-Bampton basis.
     R
-        (ncb, 6) rigid-body modes in CB coordinates for a free frame: the modes
-        are sought in the M-orthogonal complement of span(R) (mean axes), or None.
+        (ncb, 6) rigid-body modes in CB coordinates (rigid master motions, interior
+        coordinates zero; translations [m], rotations [rad] about the frame origin).
+        Free frame: the modes are sought in the M-orthogonal complement of span(R)
+        (mean axes). Clamped frame: used only for the zero-energy test (may be None,
+        then that test uses ``floor`` and the roundoff of the eigenproblem alone).
     clamp
-        CB coordinates held at zero (the frame interface's master), or None.
+        CB coordinates held at zero (the frame interface's master), or None (free frame).
+    floor
+        Roundoff floor of w^2 [1/s^2] of the full model's rigid-body motions
+        (:func:`rigid_floor` of K_bar, M_bar), if known.
+
+    Raises
+    ------
+    ReductionError
+        A mode left whose w^2 is within ``ZERO_ENERGY_FACTOR`` of the rigid-body
+        motions' roundoff floor (:func:`rigid_floor`): a mechanism or a loose part.
     """
-    Kc, Mc = cb.K, cb.M
+    # Jacobi scaling by the mass diagonal: CB coordinates mix master translations [m],
+    # rotations [rad] and M-normalized interior amplitudes, whose masses differ by the
+    # body's length squared (1e-12 on a mm part in SI); unscaled, eigh's Cholesky of that
+    # mass matrix lost 1e-4 of the frequencies of a 1 mm cube. Scaled, it is unit-free.
+    dm = np.diag(cb.M).copy()
+    sc = 1.0 / np.sqrt(np.where(dm > 0, dm, 1.0))
+    Kc, Mc = cb.K * sc[:, None] * sc, cb.M * sc[:, None] * sc
+    R = None if R is None else R / sc[:, None]
     n = Kc.shape[0]
     resid = 0.0
     if clamp is not None:
@@ -266,8 +330,42 @@ def second_step(cb: CBBasis, R: np.ndarray | None, clamp: np.ndarray | None) -> 
         Z = sla.null_space((Mc @ R).T)
     Kz = Z.T @ Kc @ Z
     Mz = Z.T @ Mc @ Z
-    w2, Y = sla.eigh(0.5 * (Kz + Kz.T), 0.5 * (Mz + Mz.T))
-    if w2[0] <= 1e-8 * max(w2[-1], 1.0):
-        raise ReductionError(f"reduced model has a zero-energy mode left (w^2 = {w2[0]:.3e}) after "
-                             "removing the rigid-body modes: a mechanism or a loose part")
-    return ModalResult(Z @ Y, np.sqrt(w2), resid)
+    w2, Y = _pencil_modes(0.5 * (Kz + Kz.T), 0.5 * (Mz + Mz.T))
+    floor = max(floor, np.finfo(float).eps * abs(w2[-1]))
+    if R is not None:
+        floor = max(floor, rigid_floor(Kc, Mc, R))
+    log.debug("second step: lowest w^2 %.3e, rigid-body floor %.3e (ratio %.1e)", w2[0], floor,
+              w2[0] / floor if floor > 0 else np.inf)
+    if w2[0] <= ZERO_ENERGY_FACTOR * floor:
+        nz = int(np.sum(w2 <= ZERO_ENERGY_FACTOR * floor))
+        raise ReductionError(f"reduced model has {nz} zero-energy mode(s) left (lowest w^2 = {w2[0]:.3e} 1/s^2, "
+                             f"within {ZERO_ENERGY_FACTOR:.0e} of the rigid-body motions' roundoff {floor:.1e}) "
+                             "after removing the rigid-body modes: a mechanism or a loose part "
+                             "(a part of the body tied to no held interface?)")
+    return ModalResult(sc[:, None] * (Z @ Y), np.sqrt(w2), resid)
+
+
+#: Directions of the (Jacobi-scaled, unit-diagonal) reduced mass below this fraction of its
+#: largest eigenvalue are numerically dependent basis vectors and dropped.
+DEPENDENT_TOL = 1e-10
+
+
+def _pencil_modes(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenpairs of (K, M), dropping numerically dependent directions of M if any.
+
+    A large Krylov basis (hundreds of vectors on a few-thousand-DOF mesh) exhausts the
+    space it can reach, and its last vectors are then dependent: M is no longer positive
+    definite in floating point, and a plain Cholesky fails. The eigenvectors of M with
+    eigenvalues above ``DEPENDENT_TOL`` of its largest give an M-orthonormal basis of
+    what is independent; the modes are sought there (fewer than the basis has columns).
+    """
+    try:
+        return sla.eigh(K, M)
+    except np.linalg.LinAlgError:
+        pass
+    s, U = np.linalg.eigh(M)
+    keep = s > DEPENDENT_TOL * s.max()
+    T = U[:, keep] / np.sqrt(s[keep])
+    w2, Y = np.linalg.eigh(T.T @ K @ T)
+    log.info("reduced basis numerically dependent: %d of %d directions independent", int(keep.sum()), len(s))
+    return w2, T @ Y
