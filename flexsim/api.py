@@ -211,13 +211,14 @@ class Model:
             when = f"at t = {t:.6g} s" if writer.samples else "before the first sample"
             message = f"interrupted by {cause} {when}"
             stats = getattr(exc, "stats", None)
-            fallback = {"t_reached": t if writer.samples else math.nan, "integrator": settings.integrator}
+            # the time reached is that of the last sample in the file, whatever the integrator had
+            t_kept = t if writer.samples else math.nan
+            fallback = {"t_reached": t_kept, "integrator": settings.integrator}
+            if stats is not None:
+                stats = dataclasses.replace(stats, status="interrupted", message=message, t_reached=t_kept)
             writer.close(fallback if stats is None else stats, status="interrupted", message=message)
             if stats is None:
-                stats = ResultsStats("interrupted", message, t_reached=fallback["t_reached"],
-                                     integrator=settings.integrator)
-            else:
-                stats = dataclasses.replace(stats, status="interrupted", message=message)
+                stats = ResultsStats("interrupted", message, t_reached=t_kept, integrator=settings.integrator)
             result = RunResult("interrupted", message, float(stats.t_reached), stats, out)
             raise RunInterrupted(result, cause) from None
         except BaseException as exc:

@@ -167,12 +167,14 @@ def simulate(system, settings, on_output=None, progress=None) -> RunStats:
     def sample(t, c, u, lam):
         if not (np.all(np.isfinite(u)) and np.all(np.isfinite(lam))):
             raise SimulationError("non-finite state", t)
-        state["t"] = t
         if on_output is not None:
             on_output(t, system.record(t, c, u, lam))
             drift = system.last_drift
         else:
             drift = system.drift(t, c, u)
+        # after the sample is kept: an interrupt inside record/append must not report a time
+        # whose sample is not in the results
+        state["t"] = t
         if integ is not None:
             integ.record_drift(drift)
         if monitor is not None:
