@@ -348,7 +348,15 @@ class ResultsWriter:
         self._own = self.signals  # signals this writer computes (fixed at the first record)
         self._units = _joint_units(model)
         self._shapes: dict[str, tuple[int, ...]] | None = None
-        self._rows: list[tuple[float, dict[str, np.ndarray]]] = []  # one append per sample: atomic
+        # Buffered samples: their times and one row per sample of ``_buf`` (every dataset's
+        # entries side by side, columns of :attr:`_cols`); a sample counts once ``_n`` includes it,
+        # so an append that fails half-way leaves no trace.
+        self._times: list[float] = []
+        self._buf = np.zeros((0, 0))
+        self._n = 0
+        self._raw_keys: tuple = ()
+        self._cols: list[tuple[str, int, int, tuple[int, ...]]] = []
+        self._own_cols: list[tuple[object, int, int]] = []
         self._written = 0
         self._t_written = -np.inf
         self._closed = False
@@ -387,13 +395,12 @@ class ResultsWriter:
     @property
     def t_last(self) -> float:
         """Time [s] of the last appended sample (``-inf`` before the first)."""
-        rows = self._rows
-        return rows[-1][0] if rows else self._t_written
+        return self._times[self._n - 1] if self._n else self._t_written
 
     @property
     def samples(self) -> int:
         """Number of samples appended so far."""
-        return self._written + len(self._rows)
+        return self._written + self._n
 
     def append(self, t: float, record: Mapping[str, Any]) -> None:
         """Append the sample at time ``t`` [s]; ``record`` maps results paths to arrays."""
@@ -403,25 +410,40 @@ class ResultsWriter:
         t_last = self.t_last
         if not t > t_last:
             raise ResultsError(f"{self.part}: sample time {t!r} s is not after the previous {t_last!r} s")
-        values = {str(k).strip("/"): np.asarray(v, dtype=float) for k, v in record.items()}
         if self._shapes is None:
+            values = _normalized(record)
             with held_interrupts():
                 self._start(values)
-        if set(values) != set(self._shapes):
-            missing = sorted(set(self._shapes) - set(values))
-            extra = sorted(set(values) - set(self._shapes))
-            raise ResultsError(f"{self.part}: record at t = {t:.6g} s differs from the first one "
-                               f"(missing {missing}, new {extra})")
-        for key, value in values.items():  # check everything before buffering anything
-            if value.shape != self._shapes[key]:
+            self._raw_keys = tuple(record)
+        if tuple(record) == self._raw_keys:  # the simulator's records: same keys, same order
+            items = list(record.values())
+        else:
+            values = _normalized(record)
+            if set(values) != set(self._shapes):
+                missing = sorted(set(self._shapes) - set(values))
+                extra = sorted(set(values) - set(self._shapes))
+                raise ResultsError(f"{self.part}: record at t = {t:.6g} s differs from the first one "
+                                   f"(missing {missing}, new {extra})")
+            items = [values[key] for key, _, _, _ in self._cols]
+        n = self._n
+        if n == len(self._buf):
+            self._buf = np.concatenate([self._buf, np.zeros_like(self._buf)]) if n else \
+                np.zeros((min(self.flush_every, 256), self._buf.shape[1]))
+        row = self._buf[n]
+        arrays = []
+        for (key, i0, i1, shape), value in zip(self._cols, items):
+            value = np.asarray(value, dtype=float)
+            if value.shape != shape:  # nothing is counted before every dataset has passed
                 raise ResultsError(f"{self.part}: dataset /{key} at t = {t:.6g} s has shape {value.shape}, "
-                                   f"expected {self._shapes[key]}")
-        row = {key: value.copy() for key, value in values.items()}
-        for sig in self._own:
-            row[_signal_key(sig.text)] = np.asarray(sig.value(values[sig.source]), dtype=float)
-        self._rows.append((t, row))  # the sample is buffered as a whole or not at all
+                                   f"expected {shape}")
+            row[i0:i1] = value.reshape(-1)
+            arrays.append(value)
+        for sig, source, i0 in self._own_cols:
+            row[i0] = np.asarray(sig.value(arrays[source]), dtype=float)
+        self._times[n:] = [t]
+        self._n = n + 1  # the sample is buffered as a whole or not at all
         # the first sample goes to disk at once: a killed run's temporary file has the initial state
-        if (len(self._rows) >= self.flush_every or self._written == 0
+        if (self._n >= self.flush_every or self._written == 0
                 or monotonic() - self._flushed_at > FLUSH_SECONDS):
             self.flush()
 
@@ -449,6 +471,15 @@ class ResultsWriter:
             elif key in self._units:
                 self._file[key].attrs["unit"] = self._units[key]
         self._create_signals()
+        cols, i0 = [], 0
+        for key, shape in shapes.items():
+            size = int(np.prod(shape)) if shape else 1
+            cols.append((key, i0, i0 + size, shape))
+            i0 += size
+        order = list(shapes)
+        self._own_cols = [(sig, order.index(sig.source), i0 + k) for k, sig in enumerate(own)]
+        self._cols = cols
+        self._buf = np.zeros((0, i0 + len(own)))
         self._shapes = shapes
 
     def _create_signals(self) -> None:
@@ -460,9 +491,6 @@ class ResultsWriter:
             if key not in self._file:
                 self._create(key, ())
             self._file[key].attrs.update({"unit": sig.unit, "label": sig.label, "source": sig.source})
-
-    def _file_keys(self) -> list[str]:
-        return list(self._shapes or ()) + [_signal_key(s.text) for s in self._own]
 
     def _create(self, key: str, shape: tuple[int, ...]) -> None:
         if 0 in shape:  # h5py cannot chunk a zero-width dimension: fixed-size, resized by recreation
@@ -479,19 +507,22 @@ class ResultsWriter:
         SIGINT/SIGTERM are held meanwhile (:func:`held_interrupts`), so every dataset
         has the same number of samples whenever the file is closed.
         """
-        if self._closed or not self._rows:
+        if self._closed or not self._n:
             return
         with held_interrupts():
-            rows = self._rows[:]
-            n = len(rows)
+            n = self._n
             new = self._written + n
-            self._write("time", np.asarray([t for t, _ in rows]), new)
-            for key in self._file_keys():
-                self._write(key, np.asarray([r[key] for _, r in rows], dtype=float), new)
+            buf = self._buf[:n]
+            self._write("time", np.asarray(self._times[:n]), new)
+            for key, i0, i1, shape in self._cols:
+                self._write(key, np.ascontiguousarray(buf[:, i0:i1]).reshape((n,) + shape), new)
+            for sig, _, i0 in self._own_cols:
+                self._write(_signal_key(sig.text), np.ascontiguousarray(buf[:, i0]), new)
             self._file.flush()
             self._written = new
-            self._t_written = rows[-1][0]
-            del self._rows[:n]
+            self._t_written = self._times[n - 1]
+            del self._times[:n]
+            self._n = 0
             self._flushed_at = monotonic()
 
     def _write(self, key: str, data: np.ndarray, new: int) -> None:
@@ -580,6 +611,11 @@ class ResultsWriter:
             self.close(status="interrupted", message=f"interrupted at t = {self.t_last:.6g} s")
         else:
             self.close(status="failed", message=f"stopped at t = {self.t_last:.6g} s by {exc_type.__name__}: {exc}")
+
+
+def _normalized(record: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """``record`` with its keys as dataset paths (no leading or trailing ``/``) and float arrays."""
+    return {str(k).strip("/"): np.asarray(v, dtype=float) for k, v in record.items()}
 
 
 def _signal_key(text: str) -> str:

@@ -397,3 +397,31 @@ def test_without_flock_the_run_goes_on_with_a_warning(model, tmp_path, caplog, m
     w.append(0.0, record(0.0))
     w.close({"status": "ok"})
     assert len(read_results(path).time) == 1 and not lock_path(path).exists()
+
+
+def test_rejected_sample_leaves_no_trace_and_key_order_does_not_matter(model, tmp_path):
+    """The writer's row buffer: a record failing its shape check half-way is not counted
+    (the next good one takes its row), a record with the same keys in another order (or with
+    a leading '/') lands in the same datasets, and more samples than the initial buffer holds
+    (256 rows) before a flush all arrive. Exact equality: values are only copied."""
+    path = tmp_path / "o.h5"
+    w = ResultsWriter(path, model, flush_every=10_000)
+    times = np.arange(600) * 1e-3
+    for k, t in enumerate(times):
+        rec = record(t)
+        if k == 300:
+            bad = dict(rec, **{"forces/spr/value": [1.0, 2.0]})  # the last key: all others written
+            with pytest.raises(ResultsError, match=r"/forces/spr/value .* shape \(2,\), expected \(1,\)"):
+                w.append(t, bad)
+            assert w.samples == 300 and w.t_last == times[299]
+        if k % 2:
+            rec = {"/" + key: rec[key] for key in reversed(list(rec))}
+        w.append(t, rec)
+    w.close({"status": "ok"})
+    r = read_results(path)
+    np.testing.assert_array_equal(r.time, times)
+    np.testing.assert_array_equal(r.body("bob").rotation[:, 0, 1], -np.sin(times))
+    np.testing.assert_array_equal(r.joint("pin").reaction[:, 4], 4 * times)
+    np.testing.assert_array_equal(r.force("spr")[:, 0], -2 * times)
+    np.testing.assert_array_equal(r.signal("joints.pin.reaction.mz"), 5 * times)
+    assert r.joint("weld").position.shape == (600, 0)
