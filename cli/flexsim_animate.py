@@ -8,7 +8,7 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from flexsim.animation.kelvinlet import DEFAULT_EPSILON_FACTOR, DEFAULT_POISSON
+    from flexsim.animation.defaults import DEFAULT_EPSILON_FACTOR, DEFAULT_POISSON
 
     parser.add_argument("results", help="results file (HDF5) written by 'flexsim run'")
     parser.add_argument("--scale", type=float, default=1.0, metavar="K",

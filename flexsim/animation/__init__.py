@@ -4,16 +4,29 @@ Exact where full-surface mode shapes are known, Kelvinlet interpolation of the
 SID nodes where not; exports to ParaView (PVD/VTU), glTF binary (GLB) and
 Wavefront OBJ sequences, plus a PNG preview. See ``docs/animation.md``.
 
-Importing this package pulls numpy only; trimesh, meshio, matplotlib and scipy
+Importing this package imports nothing (its names load on first use, so the
+command line's help does not pull numpy); the modules pull numpy; trimesh, meshio, matplotlib and scipy
 are imported by the functions that need them.
 """
-
-from .exact import modal_displacement, surface_displacement
-from .kelvinlet import KelvinletInterpolator, kelvinlet_interpolator, kelvinlet_kernel
-from .scene import BodyGeometry, BodyMotion, Scene, SceneBody, resample_scene, resampled_times
 
 __all__ = [
     "BodyGeometry", "BodyMotion", "KelvinletInterpolator", "Scene", "SceneBody",
     "kelvinlet_interpolator", "kelvinlet_kernel", "modal_displacement", "resample_scene",
     "resampled_times", "surface_displacement",
 ]
+
+_LAZY = {"modal_displacement": ".exact", "surface_displacement": ".exact",
+         "KelvinletInterpolator": ".kelvinlet", "kelvinlet_interpolator": ".kelvinlet",
+         "kelvinlet_kernel": ".kelvinlet", "BodyGeometry": ".scene", "BodyMotion": ".scene",
+         "Scene": ".scene", "SceneBody": ".scene", "resample_scene": ".scene",
+         "resampled_times": ".scene"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

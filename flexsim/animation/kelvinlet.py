@@ -44,14 +44,8 @@ from flexsim.errors import FlexsimError
 
 log = logging.getLogger(__name__)
 
-#: Default kernel parameters: Poisson ratio of metals, and the radius as a
-#: multiple of the node reach (see :func:`kelvinlet_interpolator`). Wider radii
-#: are more accurate on smooth modes but less local on rough data; 3 halves the
-#: error on the FE mode shapes of a fembs bar against 1.5 while a single moved
-#: node still affects points three node spacings away by only 14 % (measured
-#: tables in docs/animation.md, "Choosing the radius").
-DEFAULT_POISSON = 0.3
-DEFAULT_EPSILON_FACTOR = 3.0
+from .defaults import DEFAULT_EPSILON_FACTOR, DEFAULT_POISSON  # noqa: E402  (re-exported)
+
 
 #: Singular values of the centred node cloud below this fraction of the largest
 #: are treated as zero: the nodes then span a plane or a line, and the affine
