@@ -356,6 +356,8 @@ class ResultsWriter:
         self._n = 0
         self._raw_keys: tuple = ()
         self._cols: list[tuple[str, int, int, tuple[int, ...]]] = []
+        self._col_shapes: tuple[tuple[int, ...], ...] = ()
+        self._width = 0  # entries of the record's own datasets in a buffer row
         self._own_cols: list[tuple[object, int, int]] = []
         self._written = 0
         self._t_written = -np.inf
@@ -430,16 +432,17 @@ class ResultsWriter:
             self._buf = np.concatenate([self._buf, np.zeros_like(self._buf)]) if n else \
                 np.zeros((min(self.flush_every, 256), self._buf.shape[1]))
         row = self._buf[n]
-        arrays = []
-        for (key, i0, i1, shape), value in zip(self._cols, items):
-            value = np.asarray(value, dtype=float)
-            if value.shape != shape:  # nothing is counted before every dataset has passed
-                raise ResultsError(f"{self.part}: dataset /{key} at t = {t:.6g} s has shape {value.shape}, "
-                                   f"expected {shape}")
-            row[i0:i1] = value.reshape(-1)
-            arrays.append(value)
+        # arrays and floats (the simulator's records) without np.shape: it costs ~1 us each
+        shapes = tuple([v.shape if type(v) is np.ndarray else () if type(v) is float else np.shape(v)
+                        for v in items])
+        if shapes != self._col_shapes:  # name the first wrong dataset
+            for (key, _, _, shape), value in zip(self._cols, items):
+                if np.shape(value) != shape:
+                    raise ResultsError(f"{self.part}: dataset /{key} at t = {t:.6g} s has shape "
+                                       f"{np.shape(value)}, expected {shape}")
+        np.concatenate(items, axis=None, out=row[:self._width])  # one C call gathers the whole sample
         for sig, source, i0 in self._own_cols:
-            row[i0] = np.asarray(sig.value(arrays[source]), dtype=float)
+            row[i0] = np.asarray(sig.value(np.asarray(items[source], dtype=float)), dtype=float)
         self._times[n:] = [t]
         self._n = n + 1  # the sample is buffered as a whole or not at all
         # the first sample goes to disk at once: a killed run's temporary file has the initial state
@@ -479,6 +482,8 @@ class ResultsWriter:
         order = list(shapes)
         self._own_cols = [(sig, order.index(sig.source), i0 + k) for k, sig in enumerate(own)]
         self._cols = cols
+        self._col_shapes = tuple(shape for _, _, _, shape in cols)
+        self._width = i0
         self._buf = np.zeros((0, i0 + len(own)))
         self._shapes = shapes
 

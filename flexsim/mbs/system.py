@@ -329,10 +329,14 @@ class System:
         if self.joints and self.compiled:
             phi, B, phit, _ = ev.constraints(full=True, rates=False)
             a = self.active
-            self.last_drift = _drift(phi[a], B[a], phit[a], u)
-            lam_full = np.zeros(self.nrows)
-            if lam is not None:
-                lam_full[a] = lam
+            if a.all():  # the usual case: no row dropped, no copies by fancy indexing
+                self.last_drift = _drift(phi, B, phit, u)
+                lam_full = np.zeros(self.nrows) if lam is None else np.ascontiguousarray(lam, dtype=float)
+            else:
+                self.last_drift = _drift(phi[a], B[a], phit[a], u)
+                lam_full = np.zeros(self.nrows)
+                if lam is not None:
+                    lam_full[a] = lam
             reac = self.program.reactions(c, B, lam_full)
         elif self.joints:
             # fills the joint Jacobians the reactions need; gives the drift for free
@@ -342,18 +346,16 @@ class System:
             self.last_drift = (0.0, 0.0)
         keys = self._record_keys()
         out = {}
-        lay = self.layout
-        for b, body in enumerate(self.bodies):
-            o = lay.off[b]
-            kp, kr, kv, kw, kq, kqd = keys["bodies"][b]
-            out[kp] = c.x[b].copy()
-            out[kr] = c.R[b].copy()
-            out[kv] = u[o:o + 3].copy()
+        # one copy of each state array; the record's entries are views of these copies
+        xs, Rs, qs, us = c.x.copy(), c.R.copy(), c.q.copy(), np.array(u, dtype=float)
+        for b, (kp, kr, kv, kw, kq, kqd, o, qo, nq, nv) in enumerate(keys["bodies"]):
+            out[kp] = xs[b]
+            out[kr] = Rs[b]
+            out[kv] = us[o:o + 3]
             out[kw] = c.R[b] @ u[o + 3:o + 6]
             # (0,) for a body without modes: a node-displacement signal on it is then 0
-            qo = lay.qoff[b]
-            out[kq] = c.q[qo:qo + body.nq].copy()
-            out[kqd] = u[o + 6:o + body.nv].copy()
+            out[kq] = qs[qo:qo + nq]
+            out[kqd] = us[o + 6:o + nv]
         coords = self.program.all_coordinates(c, u) if (self.compiled and self.joints) else {}
         for i, j in enumerate(self.joints):
             if j.ndof == 1 and j.name in coords:
@@ -376,8 +378,11 @@ class System:
                 reac = [out[k[2]] for k in keys["joints"]]
             self.last_tangent = (t, self.elastic_tangent_stiffness(
                 t, c, u, lam, self.monitor_bodies, None, ev, reac))
-        for key, src, wts in keys["signals"]:
-            out[key] = float(out[src].ravel() @ wts)
+        for key, src, wts, w0 in keys["signals"]:
+            if w0 is None:
+                out[key] = float(out[src].ravel() @ wts)
+            else:  # one entry: the same product and the same 0.0 + (sign of zero) as the dot
+                out[key] = 0.0 + float(out[src].flat[0]) * w0
         return out
 
     def elastic_tangent_stiffness(self, t, c, u, lam, bodies, accel=None, ev=None,
@@ -446,16 +451,19 @@ class System:
         """Results paths of the record, built once (string formatting is a visible cost at
         a thousand samples)."""
         keys = getattr(self, "_keys", None)
-        if keys is None or keys[0] is not self.signals:
+        if keys is None or keys[0] is not self.signals or keys[2] is not self.layout:
+            lay = self.layout
             d = {"bodies": [tuple(f"bodies/{b.name}/{k}" for k in
                                   ("position", "rotation", "velocity", "angular_velocity", "q", "qd"))
-                            for b in self.bodies],
+                            + (int(lay.off[i]), int(lay.qoff[i]), b.nq, b.nv)
+                            for i, b in enumerate(self.bodies)],
                  "joints": [tuple(f"joints/{j.name}/{k}" for k in ("position", "velocity", "reaction"))
                             for j in self.joints],
                  "forces": {f.name: f"forces/{f.name}/value" for f in self.forces},
-                 "signals": [(f"signals/{s.text}", s.source, np.asarray(s.weights, dtype=float).ravel())
-                             for s in self.signals]}
-            keys = (self.signals, d)
+                 "signals": [(f"signals/{s.text}", s.source, w, float(w[0]) if w.size == 1 else None)
+                             for s in self.signals
+                             for w in [np.asarray(s.weights, dtype=float).ravel()]]}
+            keys = (self.signals, d, lay)
             self._keys = keys
         return keys[1]
 
