@@ -44,7 +44,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import brentq
 
 BENDING_ENDS = ("clamped", "pinned", "free", "sliding")
 AXIAL_ENDS = ("fixed", "free")
@@ -214,6 +213,8 @@ def _roots(ends: tuple[str, str], count: int) -> np.ndarray:
         if f_lo == 0.0:
             roots.append(lo)
         elif f_lo * f_hi < 0.0:
+            from scipy.optimize import brentq  # here: a cached form needs no scipy.optimize
+
             roots.append(
                 brentq(_characteristic, lo, hi, args=(ends,), xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
             )
@@ -249,6 +250,12 @@ def bending_form(ends: tuple[str, str], ordinal: int, length: float) -> BendingF
     ends = check_bending_ends(tuple(ends))
     if ordinal < 1:
         raise ValueError(f"mode ordinals start at 1, got {ordinal}")
+    from .form_cache import form_cache
+
+    key = f"{ends[0]},{ends[1]},{int(ordinal)},{float(length).hex()}"
+    cached = form_cache().get(key)
+    if cached is not None:  # the bits this code computed before (see flexsim.beam.form_cache)
+        return BendingForm(ends, int(ordinal), cached[0], float(length), np.array(cached[1]))
     beta_l = float(bending_roots(ends, int(ordinal))[-1])
     m = _boundary_matrix(beta_l, ends)
     _, _, vt = np.linalg.svd(m)
@@ -256,7 +263,9 @@ def bending_form(ends: tuple[str, str], ordinal: int, length: float) -> BendingF
     form = BendingForm(ends, int(ordinal), beta_l, float(length), coef / np.max(np.abs(coef)))
     x = _refine_max(form, np.linspace(0.0, length, 64 * (ordinal + 2) + 1))
     scale = _unit_max(form(x))
-    return BendingForm(ends, int(ordinal), beta_l, float(length), form.coef * scale)
+    out = BendingForm(ends, int(ordinal), beta_l, float(length), form.coef * scale)
+    form_cache().put(key, out.beta_l, out.coef)
+    return out
 
 
 def wave_form(ends: tuple[str, str], ordinal: int, length: float) -> WaveForm:
