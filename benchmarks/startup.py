@@ -1,5 +1,5 @@
 """Speed as the user feels it (issue 16): the first run after an install, a warm run by stage,
-and the slider crank's integration, for this checkout and, with ``--before REV``, for an
+the slider crank's integration and ``flexsim --help``, for this checkout and, with ``--before REV``, for an
 earlier commit of the same repository run side by side.
 
 Usage::
@@ -113,6 +113,7 @@ def measure(src: Path, repeats: int, work: Path, label: str) -> dict:
     cold_wall, cold_cpu, _ = _child(run + ["-o", str(work / f"{label}-cold.h5")], src, cache)
     warm = [_child(run + ["-o", str(work / f"{label}-warm{k}.h5")], src, cache) for k in range(repeats)]
     integ = [_stats_cpu(work / f"{label}-warm{k}.h5") for k in range(repeats)]
+    helps = [_child(["-m", "cli.flexsim", "--help"], src, cache) for _ in range(repeats)]
     st = []
     for k in range(repeats):
         _, _, out = _child([str(Path(__file__).resolve()), "--stages", MODEL,
@@ -125,7 +126,9 @@ def measure(src: Path, repeats: int, work: Path, label: str) -> dict:
                 warm_cpu=statistics.median(c for _, c, _ in warm),
                 warm_cpu_min=min(c for _, c, _ in warm),
                 integ_cpu=min(c for c, _ in integ), integ_cpu_max=max(c for c, _ in integ),
-                steps=integ[0][1], stage=stage)
+                steps=integ[0][1], stage=stage,
+                help_wall=statistics.median(w for w, _, _ in helps),
+                help_cpu=statistics.median(c for _, c, _ in helps))
 
 
 def export(rev: str, dest: Path) -> Path:
@@ -149,6 +152,7 @@ def rows(r: dict) -> list[tuple[str, str]]:
         ("slider crank integration, `/stats` cpu_time (best, worst)",
          f"{r['integ_cpu']:.2f}-{r['integ_cpu_max']:.2f} CPU-s, {r['steps']} steps, "
          f"{1e3 * r['integ_cpu'] / r['steps']:.2f} ms/step"),
+        ("`flexsim --help` (median)", f"{r['help_wall']:.2f} s wall, {r['help_cpu']:.2f} CPU-s"),
     ]
 
 
@@ -173,7 +177,7 @@ def main(argv=None) -> int:
     print("| what | " + " | ".join(cols) + (" | ratio |" if len(cols) == 2 else " |"))
     print("|---" * (len(cols) + 1 + (len(cols) == 2)) + "|")
     table = {c: rows(results[c]) for c in cols}
-    keys = ("cold_cpu", "warm_cpu", "integ_cpu")
+    keys = ("cold_cpu", "warm_cpu", "integ_cpu", "help_cpu")
     for i, (what, _) in enumerate(table[cols[-1]]):
         line = f"| {what} | " + " | ".join(table[c][i][1] for c in cols)
         if len(cols) == 2:
