@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import argparse
-
-import numpy as np
+import math
 
 from fembs_py.errors import FembsError
 
@@ -46,6 +45,8 @@ def summary(sid, path: str, fmt: str, choices=()) -> str:
 
     ``choices`` are the :class:`~fembs_py.sid.layout.LayoutChoice` of an ASCII file.
     """
+    import numpy as np  # here: the command line's help needs no numpy
+
     lines = [f"file:            {path} ({fmt})"]
     lines += [f"columns of {c.describe()}" for c in choices]
     if sid.name:
@@ -93,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     from fembs_py.sid.check import DEFAULT_RTOL, check_consistency
     from fembs_py.sid.io import format_of, read_sid_layouts
 
-    if args.rtol is not None and not (np.isfinite(args.rtol) and args.rtol > 0):
+    if args.rtol is not None and not (math.isfinite(args.rtol) and args.rtol > 0):
         raise FembsError(f"--rtol must be a positive relative tolerance, got {args.rtol}")
     fmt = {"h5": "HDF5", "sid_fem": "FEMBS ASCII"}.get(format_of(args.file).name, "SID")
     gr, ge = layouts(args.gr_layout, args.ge_layout)

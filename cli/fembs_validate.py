@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
-
-import numpy as np
+import math
 
 from fembs_py.errors import FembsError
 
@@ -35,6 +34,8 @@ def _pair(text: str) -> tuple[str, str]:
 
 
 def _omega(text: str) -> np.ndarray:
+    import numpy as np  # here: the command line's help needs no numpy
+
     try:
         w = np.array([float(t) for t in text.split(",")])
     except ValueError:
@@ -57,6 +58,8 @@ def _warn_other_mesh(mesh_path: str, sid_path: str, prov: dict) -> None:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from fembs_py.fe.model import build_fe_model
     from fembs_py.mesh.read import read_mesh
     from fembs_py.reduction.validate import compare_sid
@@ -64,7 +67,7 @@ def run(args) -> int:
 
     from fembs_py.reduction.pipeline import eigen_band, mode_kinds
 
-    if not (np.isfinite(args.rtol) and args.rtol > 0):
+    if not (math.isfinite(args.rtol) and args.rtol > 0):
         raise FembsError(f"--rtol must be a positive relative tolerance, got {args.rtol}")
     if args.nfreq < 1:
         raise FembsError(f"--nfreq must be a positive number of frequencies, got {args.nfreq}")

@@ -8,12 +8,16 @@ import sys
 import pytest
 
 
-@pytest.mark.parametrize("argv", [["--help"], ["run", "--help"], ["animate", "--help"], ["--version"]])
-def test_flexsim_help_imports_no_numpy(argv):
+@pytest.mark.parametrize("tool, argv", [
+    ("flexsim", ["--help"]), ("flexsim", ["run", "--help"]), ("flexsim", ["animate", "--help"]),
+    ("flexsim", ["--version"]), ("fembs", ["--help"]), ("fembs", ["validate", "--help"]),
+    ("fembs", ["info", "--help"]),
+])
+def test_help_imports_no_numpy(tool, argv):
     # every subcommand's parser is built for the help: none may pull numpy, h5py or numba
     code = (
         "import sys\n"
-        "from cli.flexsim import main\n"
+        f"from cli.{tool} import main\n"
         "try:\n"
         f"    main({argv!r})\n"
         "except SystemExit:\n"
