@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from flexsim.errors import FlexsimError, SimulationError
+from flexsim.errors import FlexsimError, ModelFileError, SimulationError
 from flexsim.model.spec import ModelSpec
 
 log = logging.getLogger(__name__)
@@ -40,21 +40,46 @@ class RunResult:
         Run statistics (``flexsim.simulate.RunStats``; a
         :class:`~flexsim.results.ResultsStats` if the simulator raised).
     results_path
-        The results file.
+        The results file, or None for a run kept in memory (``output=None``).
     plot_path
         The PNG of the signals, or None.
+    memory
+        The results of a run kept in memory (else None: they are in ``results_path``).
     """
 
     status: str
     message: str
     t_reached: float
     stats: Any
-    results_path: Path
+    results_path: Path | None
     plot_path: Path | None = None
+    memory: Any = None
 
     @property
     def ok(self) -> bool:
         return self.status == "ok"
+
+    @property
+    def results(self):
+        """The :class:`~flexsim.results.Results`: time axis ``.time`` [s], ``.signal(name)``,
+        ``.body(name)``, ... as numpy arrays (read from the file of a file run, each call)."""
+        if self.memory is not None:
+            return self.memory
+        from flexsim.results import read_results
+
+        return read_results(self.results_path)
+
+    def to_dataframe(self):
+        """The requested signals as a :class:`pandas.DataFrame` indexed by time [s].
+
+        Raises
+        ------
+        FlexsimError
+            pandas is not installed.
+        """
+        from flexsim.memory_results import results_dataframe
+
+        return results_dataframe(self.results)
 
 
 def default_results_path(model_path: str | os.PathLike) -> Path:
@@ -63,17 +88,69 @@ def default_results_path(model_path: str | os.PathLike) -> Path:
     return model_path.with_name(model_path.stem + ".results.h5")
 
 
+#: Default of :meth:`Model.run`'s ``output``: the file beside the model file, or memory.
+BESIDE_MODEL = "beside the model file"
+
+
 class Model:
     """A validated model, ready to run.
+
+    Make one from a file (:func:`load`), from TOML text (:func:`loads`) or from a dict
+    with the file's tables (:meth:`from_dict`): the same content, the same validation.
 
     Parameters
     ----------
     spec
         The model as loaded by :func:`flexsim.model.load_model`.
+    data
+        Its tables (what :func:`tomllib.loads` gives for the file); default: parsed from
+        ``spec.text``.
+    base_dir
+        Directory that relative file names (``sid``, ``mesh``) are relative to; default:
+        the model file's directory.
+    from_file
+        Whether ``spec.path`` is a model file (then :meth:`run` writes its results beside it
+        by default).
     """
 
-    def __init__(self, spec: ModelSpec):
+    def __init__(self, spec: ModelSpec, data: dict | None = None, base_dir: str | os.PathLike | None = None,
+                 *, from_file: bool = True):
         self.spec = spec
+        self._data = data
+        self.base_dir = Path(base_dir) if base_dir is not None else Path(spec.path).parent
+        self.from_file = bool(from_file)
+
+    @classmethod
+    def from_dict(cls, data: dict, base_dir: str | os.PathLike | None = None) -> "Model":
+        """Validate the tables of a model file given as a dict.
+
+        Parameters
+        ----------
+        data
+            ``{"simulation": {...}, "bodies": {...}, ...}`` with the keys of
+            ``docs/model-format.md``; numpy arrays and scalars, tuples and paths are
+            taken as the lists, numbers and strings they hold. Not changed.
+        base_dir
+            Directory of relative file names (``sid``, ``mesh``); default: the current
+            directory.
+
+        Raises
+        ------
+        ModelFileError
+            As for a file, naming the dotted key; the model is named ``<base_dir>/<dict>``.
+        """
+        from flexsim.model.dotted import plain
+        from flexsim.model.loader import load_data
+        from flexsim.model.toml_write import dumps_toml
+
+        base = Path(base_dir if base_dir is not None else Path.cwd()).absolute()
+        where = base / "<dict>"
+        try:
+            data = plain(data)
+            text = dumps_toml(data)
+        except ModelFileError as exc:
+            raise ModelFileError(exc.reason, where, exc.key) from None
+        return cls(load_data(data, where, text), data, base, from_file=False)
 
     @property
     def path(self) -> Path:
@@ -82,6 +159,68 @@ class Model:
     @property
     def bodies(self):
         return self.spec.bodies
+
+    @property
+    def data(self) -> dict:
+        """A copy of the model's tables (the content of its TOML file)."""
+        import copy
+        import tomllib
+
+        if self._data is None:
+            self._data = tomllib.loads(self.spec.text)
+        return copy.deepcopy(self._data)
+
+    def to_toml(self) -> str:
+        """The model as TOML text (comments of a file are not kept): ``loads(m.to_toml(),
+        base_dir=m.base_dir) == m``."""
+        from flexsim.model.toml_write import dumps_toml
+
+        return dumps_toml(self.data)
+
+    def with_values(self, changes: dict[str, Any]) -> "Model":
+        """A validated copy with keys changed.
+
+        Parameters
+        ----------
+        changes
+            Dotted model-file key -> new value, e.g. ``{"bodies.rod.damping": 0.02,
+            "simulation.tolerance": 1e-8, "joints.crank.initial.velocity": 10.0}``; a
+            value None removes the key (its default applies), a dict replaces a table.
+
+        Raises
+        ------
+        ModelFileError
+            Naming the key: an unknown key or element, a value of the wrong type or range
+            (the validation of a model file).
+        """
+        from flexsim.model.dotted import set_values
+
+        data = set_values(self.data, changes, self.spec.path)
+        try:
+            if self.from_file:  # still relative to the file's directory, named after the file
+                from flexsim.model.loader import load_data
+                from flexsim.model.toml_write import dumps_toml
+
+                return Model(load_data(data, self.spec.path, dumps_toml(data)), data, self.base_dir)
+            return Model.from_dict(data, self.base_dir)
+        except ModelFileError as exc:
+            changed = [str(k) for k in changes]
+            if exc.key is not None and any(exc.key == k or exc.key.startswith(k + ".") for k in changed):
+                raise
+            raise ModelFileError(f"{exc.reason} (after setting {', '.join(changed)})", exc.path, exc.key) from None
+
+    def __eq__(self, other: object) -> bool:
+        """Same tables and the same base directory."""
+        if not isinstance(other, Model):
+            return NotImplemented
+        return self.base_dir == other.base_dir and self._tables() == other._tables()
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def _tables(self) -> dict:
+        if self._data is None:
+            self.data  # noqa: B018 (parses the text once)
+        return self._data
 
     def __repr__(self) -> str:
         s = self.spec
@@ -126,23 +265,26 @@ class Model:
             changes[key] = value
         return dataclasses.replace(sim, **changes) if changes else sim
 
-    def run(self, output: str | os.PathLike | None = None, *, integrator: str | None = None,
+    def run(self, output: str | os.PathLike | None = BESIDE_MODEL, *, integrator: str | None = None,
             t_end: float | None = None, tolerance: float | None = None, step: float | None = None,
             max_cpu_time: float | None = None, progress: Callable | None = None,
             plot: bool | None = None, options: dict | None = None) -> RunResult:
-        """Simulate and write the results.
+        """Simulate; write the results to a file or keep them in memory.
 
         Parameters
         ----------
         output
-            Results file; default ``<model stem>.results.h5`` beside the model.
+            Results file (``.h5``), or None to keep the results in memory
+            (``RunResult.results``; no file, no plot). Default: ``<model stem>.results.h5``
+            beside the model file for a model loaded from a file, memory for one made
+            with :func:`loads` or :meth:`from_dict`.
         integrator, t_end, tolerance, step, max_cpu_time
             Override ``[simulation]`` (registry name; end time [s]; error tolerance;
             (initial) step [s]; CPU budget [s]).
         progress
             Callback passed to the simulator (called with the simulated time [s]).
         plot
-            Draw the signals to PNG; default ``[outputs].plot``.
+            Draw the signals to PNG; default ``[outputs].plot`` (file runs only).
         options
             Integrator options (e.g. ``{"rho_inf": 0.6}``), merged over
             ``[simulation.options]`` and checked against the integrator.
@@ -178,7 +320,16 @@ class Model:
                 raise FlexsimError(f"integrator {settings.integrator!r}: {problem[1]}")
             settings = dataclasses.replace(settings, options=merged)
         spec = dataclasses.replace(self.spec, simulation=settings)
-        out = Path(output) if output is not None else default_results_path(spec.path)
+        if isinstance(output, str) and output == BESIDE_MODEL:
+            output = default_results_path(spec.path) if self.from_file else None
+        if output is None:
+            if plot:
+                raise FlexsimError("plot=True needs a results file: give output=... (a run kept in memory "
+                                   "draws no plot)")
+            from flexsim.memory_results import MemoryWriter
+
+            return self._simulate(spec, settings, lambda: MemoryWriter(spec), None, progress, False)
+        out = Path(output)
         check_results_output(out, model_inputs(spec))
         want_plot = spec.outputs.plot if plot is None else plot
         if want_plot and spec.outputs.signals:  # checked now, not after the run
@@ -187,17 +338,23 @@ class Model:
             check_plot_output(default_plot_path(out), {**model_inputs(spec), out: "the results file"})
         lock = OutputLock(out).acquire()  # a second run on this output stops here, before any write
         try:
-            return self._run_locked(spec, settings, out, lock, progress, plot)
+            from flexsim.results import ResultsWriter
+
+            return self._simulate(spec, settings, lambda: ResultsWriter(out, spec, lock=lock,
+                                                                        inputs=model_inputs(spec)),
+                                  out, progress, want_plot)
         finally:
             lock.release()
 
-    def _run_locked(self, spec, settings, out: Path, lock, progress, plot) -> RunResult:
+    def _simulate(self, spec, settings, make_writer: Callable, out: Path | None, progress,
+                  want_plot: bool) -> RunResult:
+        """Build, integrate into ``make_writer()`` (a file or a memory writer), close it."""
         from flexsim.build import build_system
-        from flexsim.results import ResultsStats, ResultsWriter
+        from flexsim.results import ResultsStats
         from flexsim.simulate import simulate
 
         system = build_system(spec)
-        writer = ResultsWriter(out, spec, lock=lock, inputs=model_inputs(spec))
+        writer = make_writer()
         try:
             stats = simulate(system, settings, _checking_initial(spec, writer.append), progress=progress)
         except SimulationError as exc:
@@ -218,7 +375,8 @@ class Model:
                                      integrator=settings.integrator)
             else:
                 stats = dataclasses.replace(stats, status="interrupted", message=message)
-            result = RunResult("interrupted", message, float(stats.t_reached), stats, out)
+            result = RunResult("interrupted", message, float(stats.t_reached), stats, out,
+                               memory=_memory(writer))
             raise RunInterrupted(result, cause) from None
         except BaseException as exc:
             writer.close(status="failed", message=f"stopped at t = {writer.t_last:.6g} s by "
@@ -227,12 +385,17 @@ class Model:
         else:
             writer.close(stats)
         plot_path = None
-        want_plot = spec.outputs.plot if plot is None else plot
-        if want_plot and spec.outputs.signals and writer.samples:
+        if want_plot and spec.outputs.signals and writer.samples and out is not None:
             from flexsim.plot import plot_signals
 
             plot_path = plot_signals(out)
-        return RunResult(stats.status, stats.message, float(stats.t_reached), stats, out, plot_path)
+        return RunResult(stats.status, stats.message, float(stats.t_reached), stats, out, plot_path,
+                         memory=_memory(writer))
+
+
+def _memory(writer):
+    """The in-memory results of a :class:`~flexsim.memory_results.MemoryWriter`, else None."""
+    return getattr(writer, "results", None)
 
 
 class StopSignal(KeyboardInterrupt):
@@ -351,6 +514,28 @@ def _checking_initial(spec: ModelSpec, append: Callable) -> Callable:
                 log.warning("%s", problem)
 
     return wrapped
+
+
+def loads(text: str, base_dir: str | os.PathLike | None = None) -> Model:
+    """Validate a model given as TOML text (the content of a model file).
+
+    Parameters
+    ----------
+    text
+        The TOML text.
+    base_dir
+        Directory of relative file names (``sid``, ``mesh``); default: the current directory.
+
+    Raises
+    ------
+    ModelFileError
+        As for a file, naming the dotted key; the model is named ``<base_dir>/<string>``.
+    """
+    from flexsim.model.loader import load_text
+
+    base = Path(base_dir if base_dir is not None else Path.cwd()).absolute()
+    spec = load_text(text, base / "<string>")
+    return Model(spec, None, base, from_file=False)
 
 
 def load(path: str | os.PathLike) -> Model:

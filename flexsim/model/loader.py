@@ -63,7 +63,7 @@ INERTIA_TOLERANCE = 1e-9
 
 # --------------------------------------------------------------------- entry
 def load_model(path: str | Path) -> ModelSpec:
-    """Read and validate a model file.
+    """Read and validate a model file: its text, parsed, through :func:`load_data`.
 
     Parameters
     ----------
@@ -80,10 +80,42 @@ def load_model(path: str | Path) -> ModelSpec:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ModelFileError(f"cannot read the model file ({exc})", path) from None
+    return load_text(text, path)
+
+
+def load_text(text: str, path: Path) -> ModelSpec:
+    """Validate the TOML ``text`` of a model named ``path`` (see :func:`load_data`)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(f"not valid TOML: {exc}", path) from None
+    return load_data(data, path, text)
+
+
+def load_data(data: dict, path: Path, text: str) -> ModelSpec:
+    """Validate model data (the tables of a model file) into a :class:`ModelSpec`.
+
+    The one definition of the model format: files (:func:`load_model`), TOML text and
+    dicts built in Python (``flexsim.Model.from_dict``) all come here.
+
+    Parameters
+    ----------
+    data
+        The tables, as :func:`tomllib.loads` returns them.
+    path
+        The model's name in error messages (the file, or ``<base_dir>/<dict>``); relative
+        file names in ``data`` are relative to its directory.
+    text
+        The model's TOML text (kept in the results for provenance).
+
+    Raises
+    ------
+    ModelFileError
+        A rule of the format is broken; the message names ``path`` and the dotted key.
+    """
+    path = Path(path)
+    if not isinstance(data, dict):
+        raise ModelFileError(f"expected a table of tables, got {type(data).__name__}", path)
     root = Section(data, "", path)
     root.check_keys(TOP_KEYS, required=("simulation", "bodies"))
     sim = parse_simulation(root.table("simulation"))

@@ -12,67 +12,17 @@ from __future__ import annotations
 
 import copy
 import hashlib
-import json
-import math
 import os
-import re
 import tempfile
 import tomllib
 from pathlib import Path
 from typing import Any, Mapping
 
-from flexsim.errors import FlexsimError, ModelFileError
+from flexsim.errors import ModelFileError
+from flexsim.model.toml_write import dumps_toml  # noqa: F401 (the one TOML writer; re-exported)
 
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 #: Keys holding file names, per body type (relative to the model file).
 _FILE_KEYS = ("sid", "mesh")
-
-
-def _key(k: str) -> str:
-    return k if _BARE_KEY.match(k) else json.dumps(k)
-
-
-def _value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, Mapping):
-        return "{ " + ", ".join(f"{_key(str(k))} = {_value(x)}" for k, x in v.items()) + " }"
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    raise FlexsimError(f"cannot write {type(v).__name__} value {v!r} as TOML")
-
-
-def dumps_toml(data: Mapping[str, Any]) -> str:
-    """TOML text of nested dicts of str/int/float/bool/list values.
-
-    Nested dicts become ``[a.b]`` sections, dicts inside lists inline tables;
-    ``tomllib.loads(dumps_toml(d)) == d`` for every such ``d`` (datetimes are not supported).
-    """
-    lines: list[str] = []
-
-    def section(path: list[str], table: Mapping[str, Any]) -> None:
-        scalars = [(k, v) for k, v in table.items() if not isinstance(v, Mapping)]
-        subs = [(k, v) for k, v in table.items() if isinstance(v, Mapping)]
-        if path and (scalars or not subs):
-            lines.append("[" + ".".join(_key(p) for p in path) + "]")
-        lines.extend(f"{_key(str(k))} = {_value(v)}" for k, v in scalars)
-        if path and (scalars or not subs):
-            lines.append("")
-        for k, v in subs:
-            section(path + [str(k)], v)
-
-    section([], data)
-    return "\n".join(lines).rstrip() + "\n"
 
 
 def read_model_data(path: str | os.PathLike) -> dict:
