@@ -95,7 +95,7 @@ def stop_on_signals():
 
 def run(args: argparse.Namespace) -> int:
     import flexsim
-    from flexsim.api import RunInterrupted, StopSignal
+    from flexsim.api import RunInterrupted, StopSignal, default_results_path
 
     model = flexsim.load(args.model)
     overrides = dict(integrator=args.integrator, t_end=args.t_end, tolerance=args.tolerance,
@@ -104,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
     bar = _Bar(settings.t_end) if sys.stderr.isatty() else None
     try:
         with stop_on_signals():
-            result = model.run(args.output, **overrides, progress=bar, plot=False if args.no_plot else None)
+            out = args.output if args.output is not None else default_results_path(model.path)  # never memory
+            result = model.run(out, **overrides, progress=bar, plot=False if args.no_plot else None)
     except RunInterrupted as exc:
         if bar is not None:
             bar.close()

@@ -26,6 +26,7 @@ COUPLING = "rbe2"
 UNITS = "m-kg-s"
 DAMPING = 0.0
 NODES = 0
+BASIS = "krylov"
 
 
 def option_name(name: str) -> str:
@@ -79,9 +80,8 @@ def reduce(mesh: str | os.PathLike, *, modes: int | None = None, fmax: float | N
            material: str | None = None, units: str = UNITS, coupling: str | Sequence[str] = COUPLING,
            nodes: int = NODES, damping: float = DAMPING, order: int | None = None,
            fixed_modes: int | None = None, cutoff: float | None = None, frm_shift: float | None = None,
-           validate: bool = True, surface: bool = True, output: str | os.PathLike | None = None,
-           progress: Callable[[str], None] | None = None,
-           spell: Callable[[str], str] = option_name) -> "ReduceResult":
+           basis: str = BASIS, validate: bool = True, surface: bool = True,
+           output: str | os.PathLike | None = None, progress: Callable[[str], None] | None = None) -> "ReduceResult":
     """Reduce a solid tet mesh to a SID: ``fembs reduce`` as a call (docs/fembs-reduce.md).
 
     Parameters
@@ -115,6 +115,10 @@ def reduce(mesh: str | os.PathLike, *, modes: int | None = None, fmax: float | N
         Element order 1 (tet4) or 2 (tet10); default: the mesh's.
     fixed_modes
         Interior Craig-Bampton basis size; default max(30, 4 x modes).
+    basis
+        Interior basis of the Craig-Bampton step: ``"krylov"`` (grown until the kept band has
+        converged) where the installed reduction offers others (``"hcb"``: ``fixed_modes``
+        fixed-interface normal modes, then required).
     cutoff, frm_shift
         Keep FRMs up to ``cutoff`` [Hz] (default 5x the highest kept eigenfrequency); shift
         [Hz] of the FRM solves (default half the lowest kept eigenfrequency). Need ``frm``.
@@ -128,8 +132,6 @@ def reduce(mesh: str | os.PathLike, *, modes: int | None = None, fmax: float | N
         write nothing.
     progress
         Called with each stage's name before it starts.
-    spell
-        How messages name an option (the command line passes :func:`flag_name`).
 
     Returns
     -------
@@ -143,8 +145,38 @@ def reduce(mesh: str | os.PathLike, *, modes: int | None = None, fmax: float | N
         An unreadable mesh, a bad option (named), an output that may not be written; checked
         before the expensive work.
     """
-    from fembs_py.reduction.coupling import parse_coupling_spec
+    plan = reduce_plan(mesh, modes=modes, fmax=fmax, frame=frame, frm=frm,
+                       geometric_stiffness=geometric_stiffness, material=material, units=units,
+                       coupling=coupling, nodes=nodes, damping=damping, order=order, fixed_modes=fixed_modes,
+                       cutoff=cutoff, frm_shift=frm_shift, basis=basis, validate=validate, surface=surface)
+    if output is not None:
+        from fembs_py.sid.io import check_sid_output
+
+        check_sid_output(output, {mesh: "the mesh file"})
     from fembs_py.reduction.pipeline import run_reduce
+
+    return run_reduce(mesh, **plan, output=None if output is None else str(output), progress=progress)
+
+
+def reduce_plan(mesh: str | os.PathLike, *, modes: int | None = None, fmax: float | None = None,
+                frame: str = FRAME, frm: Sequence[str] = (), geometric_stiffness: bool = False,
+                material: str | None = None, units: str = UNITS, coupling: str | Sequence[str] = COUPLING,
+                nodes: int = NODES, damping: float = DAMPING, order: int | None = None,
+                fixed_modes: int | None = None, cutoff: float | None = None, frm_shift: float | None = None,
+                basis: str = BASIS, validate: bool = True, surface: bool = True,
+                spell: Callable[[str], str] = option_name) -> dict:
+    """The checked keyword arguments of :func:`fembs_py.reduction.pipeline.run_reduce` for the
+    options of :func:`reduce` (the one place that turns them into a reduction; ``fembs reduce``
+    calls it with ``spell=flag_name``).
+
+    Raises
+    ------
+    FembsError
+        An unreadable mesh or a bad option, named by ``spell``, before any work.
+    """
+    import dataclasses
+
+    from fembs_py.reduction.coupling import parse_coupling_spec
     from fembs_py.reduction.reduce import DEFAULT_MODES, ReductionOptions
 
     if not os.path.isfile(mesh):
@@ -153,23 +185,22 @@ def reduce(mesh: str | os.PathLike, *, modes: int | None = None, fmax: float | N
         read_mesh(mesh)  # raises the reader's 'no such mesh file' / 'is a directory' error
     if modes is not None and fmax is not None:
         raise FembsError(f"give {spell('modes')} or {spell('fmax')}, not both")
-    if output is not None:
-        from fembs_py.sid.io import check_sid_output
-
-        check_sid_output(output, {mesh: "the mesh file"})
     check_numbers(modes=modes, fmax=fmax, damping=damping, nodes=nodes, fixed_modes=fixed_modes,
                   cutoff=cutoff, frm_shift=frm_shift, frm=frm, spell=spell)
-    if fmax is None and modes is None:
-        modes = DEFAULT_MODES
+    extra = {"basis": basis} if "basis" in {f.name for f in dataclasses.fields(ReductionOptions)} else {}
+    if basis != BASIS and not extra:
+        raise FembsError(f"{spell('basis')} {basis}: this installation's reduction has only the {BASIS!r} basis")
+    if basis == "hcb" and fixed_modes is None:
+        raise FembsError(f"{spell('basis')} hcb needs {spell('fixed_modes')} N (the number of fixed-interface "
+                         "normal modes)")
+    default_modes = None if basis == "hcb" else DEFAULT_MODES  # hcb: every mode of its basis
+    modes = None if fmax is not None else (default_modes if modes is None else modes)
     coupling = coupling if isinstance(coupling, str) else ",".join(coupling) or COUPLING
     parse_coupling_spec(coupling)  # a bad coupling fails before any work
-    opts = ReductionOptions(modes=None if fmax is not None else modes, fmax=fmax, frame=frame,
-                            coupling=coupling, n_fixed=fixed_modes)
-    return run_reduce(mesh, material=material, order=order, options=opts, damping=damping,
-                      output_nodes=nodes, validate=validate, surface=surface,
-                      output=None if output is None else str(output), progress=progress, frm=list(frm),
-                      frm_shift=frm_shift, cutoff=cutoff, geometric_stiffness=geometric_stiffness,
-                      units=units)
+    opts = ReductionOptions(modes=modes, fmax=fmax, frame=frame, coupling=coupling, n_fixed=fixed_modes, **extra)
+    return dict(material=material, order=order, options=opts, damping=damping, output_nodes=nodes,
+                validate=validate, surface=surface, frm=list(frm), frm_shift=frm_shift, cutoff=cutoff,
+                geometric_stiffness=geometric_stiffness, units=units)
 
 
 def read_sid(path: str | os.PathLike, **layouts) -> "SID":

@@ -192,7 +192,9 @@ def main(argv: list[str]) -> int:
     if args.write_table:
         sys.stdout.write(f"wrote {write_table()}\n")
         return 0
-    run = flexsim.load(MODEL).run(args.output, t_end=args.t_end)
+    from flexsim.api import default_results_path
+
+    run = flexsim.load(MODEL).run(args.output or default_results_path(MODEL), t_end=args.t_end)
     sys.stdout.write(f"{run.status}: {run.message}; {run.stats.steps} steps, CPU {run.stats.cpu_time:.2f} s\n"
                      f"results {run.results_path}\nfigure  {plot_fig22(run.results_path)}\n")
     return 0 if run.ok else 1
