@@ -99,3 +99,28 @@ def test_top_level_sid_functions(bar_msh, tmp_path):
     assert_same_sid(fembs_py.read_sid(tmp_path / "rod.sid.h5"), sid)  # HDF5 keeps every bit
     report = fembs_py.check_sid(sid)
     assert report.ok and not report.failed
+
+
+def test_command_takes_the_functions_defaults():
+    """``fembs reduce`` and ``fembs_py.reduce``: one set of defaults (the command line's come from it)."""
+    import argparse
+    import inspect
+
+    from cli.fembs_reduce import add_arguments
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args(["m.msh"])
+    from fembs_py.api import reduce
+
+    defaults = inspect.signature(reduce).parameters
+    for name in ("modes", "fmax", "frame", "geometric_stiffness", "material", "units", "nodes", "damping",
+                 "order", "fixed_modes", "cutoff", "frm_shift"):
+        assert getattr(args, name) == defaults[name].default, name
+    assert list(args.frm) == list(defaults["frm"].default) and args.coupling == []  # [] = rbe2, as "rbe2"
+    assert args.no_validate is not defaults["validate"].default and args.no_surface is not defaults["surface"].default
+
+
+def test_command_names_flags_in_its_messages(bar_msh, capsys):
+    assert main(["reduce", str(bar_msh), "--fmax", "-5"]) != 0
+    assert "--fmax must be a positive, finite frequency in Hz, got -5.0" in capsys.readouterr().err
