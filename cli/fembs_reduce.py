@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import time
@@ -44,6 +43,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "kept eigenfrequency)")
     p.add_argument("--geometric-stiffness", action="store_true",
                    help="add geometric stiffness (stress stiffening) of the unit load cases to the SID")
+    from fembs_py.api import DAMPING, FRAME, NODES, UNITS
+
+    p.set_defaults(frame=FRAME, units=UNITS, damping=DAMPING, nodes=NODES)  # fembs_py.reduce's defaults
 
 
 def _output(args) -> str:
@@ -62,46 +64,22 @@ def _output(args) -> str:
     return out
 
 
-def _check_numbers(args) -> None:
-    """Reject option values that would fail deep inside the reduction or give a silent wrong answer."""
-    finite = math.isfinite
-    if args.fmax is not None and not (finite(args.fmax) and args.fmax > 0):
-        raise FembsError(f"--fmax must be a positive, finite frequency in Hz, got {args.fmax}")
-    if args.modes is not None and args.modes < 1:
-        raise FembsError(f"--modes must be a positive number of modes, got {args.modes}")
-    # a ratio above 1 is overcritical: almost always a percentage typed as a number (2 for 2 %)
-    if not (finite(args.damping) and 0 <= args.damping <= 1):
-        raise FembsError(f"--damping is a modal damping ratio zeta (0.02 = 2 % of critical); expected "
-                         f"0 <= zeta <= 1, got {args.damping}")
-    if args.nodes < 0:
-        raise FembsError(f"--nodes must be a count >= 0, got {args.nodes}")
-    if args.fixed_modes is not None and args.fixed_modes < 1:
-        raise FembsError(f"--fixed-modes must be a positive number of interior vectors, got {args.fixed_modes}")
-    for name, v in (("--cutoff", args.cutoff), ("--frm-shift", args.frm_shift)):
-        if v is not None and not (finite(v) and (v >= 0 if name == "--frm-shift" else v > 0)):
-            raise FembsError(f"{name} must be a {'non-negative' if name == '--frm-shift' else 'positive'} "
-                             f"frequency in Hz, got {v}")
-        if v is not None and not args.frm:
-            raise FembsError(f"{name} needs --frm INTERFACE[:DIRS]")
-
-
 def run(args) -> int:
+    from fembs_py.api import flag_name, reduce_plan
     from fembs_py.reduction.pipeline import peak_memory_mb, run_reduce
-    from fembs_py.reduction.reduce import DEFAULT_MODES, ReductionOptions
 
     if not os.path.isfile(args.mesh):
         from fembs_py.mesh.read import read_mesh
 
         read_mesh(args.mesh)  # raises the reader's 'no such mesh file' / 'is a directory' error
     out = _output(args)
-    _check_numbers(args)
-    modes = None if args.fmax is not None else (DEFAULT_MODES if args.modes is None else args.modes)
-    from fembs_py.reduction.coupling import parse_coupling_spec
-
-    coupling = ",".join(args.coupling) or "rbe2"
-    parse_coupling_spec(coupling)  # a bad --coupling fails before any work
-    opts = ReductionOptions(modes=modes, fmax=args.fmax, frame=args.frame, coupling=coupling,
-                            n_fixed=args.fixed_modes)
+    # the one definition of the options, their defaults and checks (fembs_py.reduce uses it too)
+    plan = reduce_plan(args.mesh, modes=args.modes, fmax=args.fmax, frame=args.frame, frm=args.frm,
+                       geometric_stiffness=args.geometric_stiffness, material=args.material, units=args.units,
+                       coupling=args.coupling, nodes=args.nodes, damping=args.damping, order=args.order,
+                       fixed_modes=args.fixed_modes, cutoff=args.cutoff, frm_shift=args.frm_shift,
+                       validate=not args.no_validate, surface=not args.no_surface, spell=flag_name)
+    opts = plan["options"]
     t0 = time.perf_counter()
     tty = sys.stderr.isatty()
 
@@ -109,10 +87,7 @@ def run(args) -> int:
         msg = f"[{time.perf_counter() - t0:7.2f} s] {stage} ..."
         print(msg, file=sys.stderr, flush=True) if tty else None
 
-    res = run_reduce(args.mesh, material=args.material, order=args.order, options=opts, damping=args.damping,
-                     output_nodes=args.nodes, validate=not args.no_validate, surface=not args.no_surface,
-                     output=out, progress=progress, frm=args.frm, frm_shift=args.frm_shift,
-                     cutoff=args.cutoff, geometric_stiffness=args.geometric_stiffness, units=args.units)
+    res = run_reduce(args.mesh, **plan, output=out, progress=progress)
     total = time.perf_counter() - t0
     red = res.reduction
     mesh = red.fe.mesh
