@@ -1,5 +1,6 @@
 """The first run after an install (empty numba cache: every kernel compiled in the process)
-gives the same results, bit for bit, as a later run that loads the cached machine code."""
+says so in one line and gives the same results, bit for bit, as a later run that loads the
+cached machine code and says nothing about compiling (issue 13 item 7, issue 16)."""
 
 from __future__ import annotations
 
@@ -16,13 +17,13 @@ ROOT = Path(__file__).resolve().parents[3]
 SCENE = ROOT / "examples" / "slider_crank" / "model.toml"
 
 
-def _run(out: Path, cache: Path) -> None:
+def _run(out: Path, cache: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
     # 0.3 s of the scene: flexible beams, revolute and prismatic joints, a drive, Coulomb
     # friction, dense output and records, i.e. every compiled kernel of flexsim.mbs
-    subprocess.run([sys.executable, "-m", "cli.flexsim", "run", str(SCENE), "--t-end", "0.3",
-                    "--no-plot", "-o", str(out)], cwd=ROOT, env=env, check=True,
-                   capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "cli.flexsim", "run", str(SCENE), "--t-end", "0.3",
+                           "--no-plot", "-o", str(out)], cwd=ROOT, env=env, check=True,
+                          capture_output=True, text=True, timeout=1800)
 
 
 def _index(cache: Path) -> list:
@@ -42,10 +43,15 @@ def _datasets(path: Path) -> dict:
 def test_first_run_with_an_empty_cache_equals_a_warm_run_bit_for_bit(tmp_path):
     cache = tmp_path / "numba-cache"
     cache.mkdir()
-    _run(tmp_path / "cold.h5", cache)
+    from flexsim import compile_notice
+
+    line = f"flexsim: WARNING: {compile_notice.MESSAGE}"
+    cold_run = _run(tmp_path / "cold.h5", cache)
+    assert cold_run.stderr.splitlines().count(line) == 1, cold_run.stderr
     compiled = _index(cache)
     assert compiled, "the first run did not fill the numba cache (was it compiled at all?)"
-    _run(tmp_path / "warm.h5", cache)
+    warm_run = _run(tmp_path / "warm.h5", cache)
+    assert "compiling" not in warm_run.stderr, warm_run.stderr
     # the warm run loaded everything: no index written again, none added
     assert _index(cache) == compiled
     cold, warm = _datasets(tmp_path / "cold.h5"), _datasets(tmp_path / "warm.h5")
