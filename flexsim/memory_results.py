@@ -27,7 +27,7 @@ from flexsim.results import (
     JointResults,
     Results,
     ResultsStats,
-    _stats_dict,
+    stats_dict,
 )
 
 #: ``Results.path`` of results kept in memory.
@@ -120,7 +120,7 @@ class MemoryWriter:
 
 def _stats(stats: Any, status: str | None, message: str | None, t_reached: float) -> ResultsStats:
     """The run statistics as a results file stores them (numbers, NaN or -1 where missing)."""
-    values = {"status": "failed", "message": "", "t_reached": t_reached, **_stats_dict(stats)}
+    values = {"status": "failed", "message": "", "t_reached": t_reached, **stats_dict(stats)}
     values.update({k: v for k, v in (("status", status), ("message", message)) if v is not None})
     kinds = {f.name: type(f.default) for f in dataclasses.fields(ResultsStats) if f.name in STATS_FIELDS}
     known = {}

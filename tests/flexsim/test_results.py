@@ -275,7 +275,7 @@ def test_signals_in_the_record_are_stored_as_given(model, tmp_path):
 
 
 def test_slow_runs_are_flushed_by_wall_clock(model, tmp_path, monkeypatch):
-    import flexsim.results as results_mod
+    import flexsim.results.writer as results_mod
 
     # creation, flush of sample 1 (at once), sample 2 (1 s later), sample 3 (20 s later), its flush
     clock = iter([0.0, 1.0, 2.0, 20.0, 21.0, 22.0])
