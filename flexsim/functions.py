@@ -35,6 +35,7 @@ Formulas
 
 from __future__ import annotations
 
+import abc
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,20 +65,20 @@ def _finite(name: str, x: float) -> float:
     return x
 
 
-class TimeFunction:
-    """Base class: a scalar function of time with two derivatives."""
+class TimeFunction(abc.ABC):
+    """Abstract base: a scalar function of time with two derivatives (each kind implements all three)."""
 
+    @abc.abstractmethod
     def value(self, t):
         """f(t)."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def derivative(self, t):
         """df/dt."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def second_derivative(self, t):
         """d2f/dt2."""
-        raise NotImplementedError
 
     def __call__(self, t):
         return self.value(t)

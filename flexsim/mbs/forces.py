@@ -29,6 +29,8 @@ force perpendicular to the axis, taken from the current Lagrange multipliers
 
 from __future__ import annotations
 
+import abc
+
 import numpy as np
 
 from flexsim.errors import FlexsimError
@@ -37,8 +39,8 @@ from flexsim.errors import FlexsimError
 _NO_SWITCHING = np.zeros(0)
 
 
-class ForceElement:
-    """Base: ``name`` and ``apply(ev) -> value array``."""
+class ForceElement(abc.ABC):
+    """Abstract base: ``name`` and ``apply(ev) -> value array`` (each force law implements it)."""
 
     name: str = ""
     uses_lambda = False
@@ -46,8 +48,9 @@ class ForceElement:
     def resolve(self, system) -> None:  # pragma: no cover - trivial default
         """Look up bodies, frames and joints by name (called by the System)."""
 
+    @abc.abstractmethod
     def apply(self, ev) -> np.ndarray:
-        raise NotImplementedError
+        """The element's value array at the state of ``ev`` (and its generalized forces added to ``ev``)."""
 
     def switching(self, ev) -> np.ndarray:
         """Switching functions at the state of ``ev`` (see the module docstring); none here."""

@@ -10,6 +10,7 @@ the time and the reason; the caller (``flexsim.simulate``) turns it into a statu
 
 from __future__ import annotations
 
+import abc
 import math
 import time
 from dataclasses import dataclass, field
@@ -123,7 +124,7 @@ class Counters:
     max_velocity_drift: float = 0.0
 
 
-class Integrator:
+class Integrator(abc.ABC):
     """Base class. Subclasses implement :meth:`run`."""
 
     name = "base"
@@ -146,8 +147,9 @@ class Integrator:
         if not self.dt_out > 0:
             raise FlexsimError(f"output_step must be positive, got {settings.output_step!r}")
 
-    def run(self, t0, c0, u0, lam0, on_sample) -> Counters:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def run(self, t0, c0, u0, lam0, on_sample) -> Counters:
+        """Integrate from the consistent state at ``t0`` to ``settings.t_end`` (module docstring)."""
 
     # ------------------------------------------------------------ helpers
     def check_budget(self, t: float) -> None:
