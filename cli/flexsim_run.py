@@ -119,10 +119,7 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
         result = exc.result
         print(summary(result, settings.t_end))
-        kept = (f"the results up to t = {result.t_reached:.6g} s are in {result.results_path}"
-                if result.t_reached == result.t_reached else
-                f"no sample was recorded; {result.results_path} holds the model and status only")
-        print(f"flexsim: {args.model}: run {result.message}; {kept} (status 'interrupted')",
+        print(f"flexsim: {args.model}: run {result.message}; {_kept(result)} (status 'interrupted')",
               file=sys.stderr)
         return 128 + getattr(signal.Signals, exc.signal_name.split(" ")[0], signal.SIGINT).value
     except StopSignal as exc:  # before the results file was opened, or while plotting after it
@@ -133,7 +130,14 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
     print(summary(result, settings.t_end))
     if not result.ok:
-        print(f"flexsim: error: {args.model}: the run failed: {result.message} "
-              f"(results up to t = {result.t_reached:.6g} s kept in {result.results_path})", file=sys.stderr)
+        print(f"flexsim: error: {args.model}: the run failed: {result.message} ({_kept(result)})",
+              file=sys.stderr)
         return 1
     return 0
+
+
+def _kept(result) -> str:
+    """Where the data of a run that stopped early are, or that there are none."""
+    if result.samples == 0:
+        return f"no sample was recorded; {result.results_path} holds the model and the status only"
+    return f"results up to t = {result.t_reached:.6g} s kept in {result.results_path}"

@@ -45,6 +45,9 @@ class RunResult:
         The PNG of the signals, or None.
     memory
         The results of a run kept in memory (else None: they are in ``results_path``).
+    samples
+        Number of output samples recorded (0 when the run failed or was stopped before
+        the first one).
     """
 
     status: str
@@ -54,6 +57,7 @@ class RunResult:
     results_path: Path | None
     plot_path: Path | None = None
     memory: Any = None
+    samples: int = 0
 
     @property
     def ok(self) -> bool:
@@ -377,7 +381,7 @@ class Model:
             if stats is None:
                 stats = ResultsStats("interrupted", message, t_reached=t_kept, integrator=settings.integrator)
             result = RunResult("interrupted", message, float(stats.t_reached), stats, out,
-                               memory=_memory(writer))
+                               memory=_memory(writer), samples=writer.samples)
             raise RunInterrupted(result, cause) from None
         except BaseException as exc:
             writer.close(status="failed", message=f"stopped at t = {writer.t_last:.6g} s by "
@@ -391,7 +395,7 @@ class Model:
 
             plot_path = plot_signals(out)
         return RunResult(stats.status, stats.message, float(stats.t_reached), stats, out, plot_path,
-                         memory=_memory(writer))
+                         memory=_memory(writer), samples=writer.samples)
 
 
 def _memory(writer):

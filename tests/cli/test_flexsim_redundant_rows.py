@@ -57,6 +57,8 @@ def test_driven_slide_on_a_welded_block_fails_naming_the_joints(tmp_path):
     (line,) = [ln for ln in p.stderr.splitlines() if ln.startswith("flexsim: error: ")]
     assert "m.toml" in line and "at t = 0 s: joint 'slide': its drive row slide[5]" in line
     assert "joint(s) weld" in line
+    # nothing was recorded, and the message says so instead of "results up to t = 0 s kept"
+    assert "no sample was recorded" in line and "results up to" not in line
     res = flexsim.read_results(tmp_path / "m.results.h5")
     assert res.stats.status == "failed" and res.stats.t_reached == 0.0  # no step was taken
     assert res.time.size == 0  # no sample of a contradictory model
