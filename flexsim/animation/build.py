@@ -45,12 +45,17 @@ class RecordedMotion:
         Sample times [s], (nt,).
     bodies
         Body name -> :class:`BodyMotion`.
+    model_toml
+        The model's TOML text as stored in the results ("" if none): what the run was
+        computed from, used when the model file is gone or never existed (a model built
+        in code with ``Model.from_dict`` or ``flexsim.loads``).
     """
 
     path: Path
     model_path: Path | None
     time: np.ndarray
     bodies: Mapping[str, BodyMotion]
+    model_toml: str = ""
 
 
 def read_motion(path: str | Path) -> RecordedMotion:
@@ -86,7 +91,7 @@ def read_motion(path: str | Path) -> RecordedMotion:
         model_path = Path(raw)
         if not model_path.is_absolute() and not model_path.exists():
             model_path = path.parent / model_path
-    return RecordedMotion(path, model_path, time, bodies)
+    return RecordedMotion(path, model_path, time, bodies, str(res.attrs.get("model_toml", "") or ""))
 
 
 def _shape_table(shape) -> Mapping | None:
@@ -170,14 +175,31 @@ def build_scene(model, motion: RecordedMotion, *, poisson: float = DEFAULT_POISS
 
 def load_model_for(motion: RecordedMotion, model_path: str | Path | None = None):
     """Reload the model the results were computed from (``flexsim.load``)."""
-    path = Path(model_path) if model_path is not None else motion.model_path
-    if path is None:
-        raise ResultsError(f"{motion.path}: no model_path attribute; give the model file explicitly")
-    if not path.is_file():
-        raise ResultsError(f"{motion.path}: its model file {path} does not exist")
     import flexsim
 
-    return flexsim.load(path)
+    if model_path is not None:
+        path = Path(model_path)
+        if not path.is_file():
+            raise ResultsError(f"{motion.path}: the model file {path} given does not exist")
+        return flexsim.load(path)
+    path = motion.model_path
+    if path is not None and path.is_file():
+        return flexsim.load(path)
+    if motion.model_toml:
+        # The model as it was run; relative file names (sid, mesh) are resolved where the
+        # model lived (for a model built in code: its base directory).
+        base = path.parent if path is not None else motion.path.parent
+        why = "was built in code" if path is None or path.name.startswith("<") else f"file {path} is gone"
+        log.info("%s: the model %s: using the model text stored in the results", motion.path, why)
+        try:
+            return flexsim.loads(motion.model_toml, base_dir=base)
+        except ModelFileError as exc:
+            raise ResultsError(f"{motion.path}: the model stored in the results cannot be loaded "
+                               f"({exc}); give the model file explicitly") from None
+    if path is None:
+        raise ResultsError(f"{motion.path}: no model_path attribute; give the model file explicitly")
+    raise ResultsError(f"{motion.path}: its model file {path} does not exist and the results "
+                       "hold no model text; give the model file explicitly")
 
 
 def up_axis(model) -> str:

@@ -189,3 +189,31 @@ def test_results_from_another_model(results, tmp_path, capsys):
     assert main(["animate", str(results)]) == 1
     err = capsys.readouterr().err
     assert "'rod' has 3 modal coordinates in the results but 2 modes in the model" in err
+
+
+def test_model_file_gone_uses_the_stored_model(results, tmp_path, capsys):
+    """The results hold the model's text: with the model file deleted the animation is made
+    from the model as it was run (relative SID and mesh names resolved where it lived)."""
+    (tmp_path / "model.toml").unlink()
+    out = tmp_path / "gone.glb"
+    assert main(["animate", str(results), "-o", str(out), "--frames", "3"]) == 0, capsys.readouterr().err
+    assert parse_glb(out)  # a readable GLB
+
+
+def test_model_built_in_code_can_be_animated(tmp_path, monkeypatch):
+    """A run of ``Model.from_dict`` (no model file ever existed) is re-animated from the
+    model text stored in its results."""
+    import flexsim
+
+    data = {"simulation": {"t_end": 0.05, "output_step": 0.01, "gravity": [0.0, -9.81, 0.0]},
+            "bodies": {"bob": {"type": "rigid", "mass": 1.0, "inertia": [0.01, 0.01, 0.01],
+                               "position": [0.5, 0.0, 0.0],
+                               "shape": {"type": "box", "size": [0.1, 0.1, 0.1]}}},
+            "joints": {"pin": {"type": "revolute", "body1": "world", "frame1": "origin",
+                               "body2": "bob", "frame2": "origin", "axis": [0, 0, 1]}}}
+    model = flexsim.Model.from_dict(data, base_dir=tmp_path)
+    res = model.run(tmp_path / "code.results.h5", plot=False)
+    assert res.ok, res.message
+    out = tmp_path / "code.glb"
+    assert main(["animate", str(res.results_path), "-o", str(out), "--frames", "3"]) == 0
+    assert parse_glb(out)
