@@ -68,7 +68,7 @@ def build_system(spec) -> System:
             system.add_body(build_body(b))
         for j in spec.joints.values():
             system.add_joint(Joint(j.name, j.type, j.body1, j.frame1, j.body2, j.frame2, j.axis,
-                                   j.axis2, j.position, j.velocity, j.drive))
+                                   j.axis2, j.position, j.velocity, j.drive, j.parameters))
         for f in spec.forces.values():
             system.add_force(build_force(f))
         system.signals = tuple(spec.outputs.signals)

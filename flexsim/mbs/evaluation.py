@@ -143,13 +143,17 @@ class Evaluation:
         return full[s.row_start[i]:s.row_start[i + 1]]
 
     def normal_force(self, name: str) -> float:
-        """Reaction force [N] of a revolute/prismatic joint perpendicular to its axis."""
+        """Reaction force [N] of a joint perpendicular to its axis: of its perp rows (a slide),
+        or of its point rows (a pin), as its record's ``friction`` says."""
         j = self.s.joint(name)
         lam = self._joint_lambda(j)
-        if j.type == "prismatic":
-            return float(np.hypot(lam[3], lam[4]))
+        starts = np.cumsum([0] + [p.rows for p in j.kind.primitives])
+        if j.kind.friction == "slide":
+            perp = [starts[k] for k, p in enumerate(j.kind.primitives) if p.kind == "perp"]
+            return float(np.hypot(*lam[perp]))  # the two perp rows of a slide
+        point = next(starts[k] for k, p in enumerate(j.kind.primitives) if p.kind == "point")
         n = self.frame(j.ref1).direction(j.axis, False)[0]
-        F = lam[:3]
+        F = lam[point:point + 3]
         return float(np.linalg.norm(F - (F @ n) * n))
 
     def apply_forces(self) -> dict:

@@ -34,6 +34,7 @@ import abc
 import numpy as np
 
 from flexsim.errors import FlexsimError
+from flexsim.joint_types import types_where
 
 
 _NO_SWITCHING = np.zeros(0)
@@ -92,12 +93,17 @@ class SpringDamper(ForceElement):
 
 
 def _check_joint_coordinate(element, system) -> None:
-    """Joint force elements act on the first coordinate of a revolute, prismatic or
-    cylindrical joint (the coordinates with an exact Jacobian)."""
-    j = system.joint(element.joint)
-    if j.type not in ("revolute", "prismatic", "cylindrical"):
-        raise FlexsimError(f"{element.kind_name} {element.name!r}: joint {element.joint!r} is "
-                           f"{j.type}; expected a revolute, prismatic or cylindrical joint")
+    """Joint force elements act on the first coordinate of a joint whose record says it has
+    an exact Jacobian (:attr:`flexsim.joint_types.JointType.first_exact`)."""
+    _check_first_exact(element.kind_name, element.name, "joint", system.joint(element.joint))
+
+
+def _check_first_exact(kind_name: str, name: str, role: str, j) -> None:
+    if not j.kind.first_exact:
+        types = types_where(lambda t: t.first_exact)
+        raise FlexsimError(f"{kind_name} {name!r}: {role} {j.name!r} is {j.type}; expected a "
+                           f"{', '.join(types[:-1])} or {types[-1]} joint (a first coordinate that "
+                           "is an angle or a slide)")
 
 
 class JointSpringDamper(ForceElement):
@@ -135,10 +141,7 @@ class JointForce(ForceElement):
 
     def resolve(self, system):
         _check_joint_coordinate(self, system)
-        j = system.joint(self.argument)
-        if j.type not in ("revolute", "prismatic", "cylindrical"):
-            raise FlexsimError(f"joint_force {self.name!r}: argument joint {self.argument!r} is "
-                               f"{j.type}; expected a revolute, prismatic or cylindrical joint")
+        _check_first_exact(self.kind_name, self.name, "argument joint", system.joint(self.argument))
 
     def apply(self, ev):
         x, _ = ev.joint_coordinate(self.argument)
@@ -219,11 +222,12 @@ class Friction(ForceElement):
 
     def resolve(self, system):
         j = system.joint(self.joint)
-        if j.type not in ("revolute", "prismatic"):
+        if j.kind.friction is None:
+            types = " or ".join(types_where(lambda t: t.friction is not None))
             raise FlexsimError(f"friction {self.name!r}: joint {self.joint!r} is {j.type}; "
-                               "friction needs a revolute or prismatic joint")
-        if j.type == "revolute" and self.mu and self.radius is None:
-            raise FlexsimError(f"friction {self.name!r}: a revolute joint with a coefficient "
+                               f"friction needs a {types} joint")
+        if j.kind.friction == "pin" and self.mu and self.radius is None:
+            raise FlexsimError(f"friction {self.name!r}: a {j.type} joint with a coefficient "
                                "needs a radius [m]")
 
     def apply(self, ev):

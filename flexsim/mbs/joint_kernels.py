@@ -17,7 +17,8 @@ Data layout (built once by :class:`flexsim.mbs.program.ConstraintProgram`):
 
 Kinds: 0 point (3 rows, ``p2 - p1``), 1 dot (``a1 . b2``, V0 in frame 1, V1 in frame 2),
 2 perp (``(p2 - p1) . u1``, V0 in frame 1), 3 angle drive (axis V0, perpendiculars V1, V2),
-4 slide drive (axis V0). Units: m, rad, s (the rows' own).
+4 slide drive (axis V0), 5 screw (``s - pitch theta`` about and along axis V0, perpendiculars
+V1, V2; the pitch [m/rad] in ``PD[k, 0]``). Units: m, rad, s (the rows' own).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from numba import njit
 from .kernels import _axpy, _cross, _mm, _mv, _vm
 from .kernels import expm3 as _expm
 
-POINT, DOT, PERP, ANGLE, SLIDE = 0, 1, 2, 3, 4
+POINT, DOT, PERP, ANGLE, SLIDE, SCREW = 0, 1, 2, 3, 4, 5
 
 # Compile time: see flexsim.mbs.kernels. Every kernel here takes ``with_u`` as a run-time
 # bool handed down from its Python caller, so that each helper has one specialization.
@@ -370,6 +371,19 @@ def _coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, G, r):  # pragm
 
 
 @njit(cache=True)
+def _screw(f1, f2, V, pitch, FI, FS, FM, x, R, q, u, with_u, B, r):  # pragma: no cover
+    """The screw row ``s - pitch theta`` (modulo ``2 pi |pitch|``): ``(residual, quad)``; its
+    Jacobian row is added to ``B[r]``."""
+    s, _, squad = _coordinate(SLIDE, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, B, r)
+    G = np.zeros((1, B.shape[1]))
+    a, _, aquad = _coordinate(ANGLE, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, G, 0)
+    for i in range(B.shape[1]):
+        B[r, i] -= pitch * G[0, i]
+    half = np.pi * abs(pitch)
+    return (s - pitch * a + half) % (2.0 * half) - half, squad - pitch * aquad
+
+
+@njit(cache=True)
 def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # pragma: no cover
     """All constraint rows: ``(phi, B, phit, rhs, raw)``; ``rhs = -(quad + Phi_tt)`` (zeros
     without u), ``raw`` the raw drive coordinate of each primitive (0 for others)."""
@@ -448,6 +462,10 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
             _add_pos_row_scalar(B, r, 1.0, uu[0], uu[1], uu[2], FI, f2, FSS, FPHI, R)
             rhs[r] = -(_dot3(_axpy(FPQ[f2], -1.0, FPQ[f1]), uu)
                        + 2.0 * _dot3(_axpy(FPD[f2], -1.0, FPD[f1]), ud) + _dot3(d, uq))
+        elif kind == SCREW:
+            phi[r], quad = _screw(f1, f2, V, PD[k, 0], FI, FS, FM, x, R, q, u, with_u, B, r)
+            if with_u:
+                rhs[r] = -quad
         else:
             val, rate, quad = _coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, B, r)
             raw[k] = val

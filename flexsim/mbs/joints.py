@@ -2,26 +2,18 @@
 
 Every joint acts between frame 1 (on body 1) and frame 2 (on body 2); either body may be
 the world. At zero joint coordinates frame 2 coincides with frame 1 (the joint axis is
-given in frame-1 axes and means the same axis in frame-2 axes). Constraints are built
-from three primitives, each with its exact Jacobian and velocity-product term:
+given in frame-1 axes and means the same axis in frame-2 axes). What a type is made of
+(its primitives, coordinates, axes, drive, parameters) is its record in
+:mod:`flexsim.joint_types`; this module evaluates the primitives, each with its exact
+Jacobian and velocity-product term:
 
 - point:   p2 - p1 = 0                         (3 rows, world axes)
 - dot:     a1 . b2 = 0                          (a1 fixed in frame 1, b2 fixed in frame 2)
 - perp:    (p2 - p1) . u1 = 0                   (u1 fixed in frame 1)
+- screw:   s - pitch * theta = 0                (s the slide along n, theta the angle about n;
+                                                 the residual modulo 2 pi |pitch|)
 
-=============  ===============================================  ===========  ============
-type           rows                                             coordinates  units
-=============  ===============================================  ===========  ============
-revolute       point, dot(u1, n), dot(u2, n)                     angle        rad
-prismatic      dot(x,y), dot(x,z), dot(y,z), perp(u1), perp(u2)  displacement m
-cylindrical    dot(u1, n), dot(u2, n), perp(u1), perp(u2)        angle, disp. rad, m
-universal      point, dot(a1, a2)                                angle1, 2    rad
-spherical      point                                             rx, ry, rz   rad
-fixed          point, dot(x,y), dot(x,z), dot(y,z)               (none)
-=============  ===============================================  ===========  ============
-
-(u1, u2 are perpendicular to the axis n.) A driven joint adds the row
-``coordinate - drive(t) = 0`` (rheonomic).
+A driven joint adds the row ``coordinate - drive(t) = 0`` (rheonomic).
 """
 
 from __future__ import annotations
@@ -29,19 +21,12 @@ from __future__ import annotations
 import numpy as np
 
 from flexsim.errors import FlexsimError
+from flexsim.joint_types import JOINT_TYPES, JointType, types_where
 
 from .rotation import logm_so3, perpendicular_pair
 
-JOINT_TYPES = {
-    "revolute": (5, ("angle",)),
-    "prismatic": (5, ("displacement",)),
-    "cylindrical": (4, ("angle", "displacement")),
-    "universal": (4, ("angle1", "angle2")),
-    "spherical": (3, ("rx", "ry", "rz")),
-    "fixed": (6, ()),
-}
-_ANGLE_DOFS = {"revolute": (0,), "cylindrical": (0,), "universal": (0, 1)}
 _EX, _EY, _EZ = np.eye(3)
+_FRAME_AXES = {"ex": _EX, "ey": _EY, "ez": _EZ}
 
 
 def _wrap(a):
@@ -56,11 +41,12 @@ class Joint:
     name
         Joint name.
     type
-        One of :data:`JOINT_TYPES`.
+        A key of :data:`flexsim.joint_types.JOINT_TYPES`.
     body1, frame1, body2, frame2
         Body names (``"world"`` allowed) and frame names.
     axis
-        Axis in frame-1 axes (revolute, prismatic, cylindrical; universal: first axis).
+        Axis in frame-1 axes (the types whose record asks for one; universal: first axis;
+        planar: the plane normal).
     axis2
         Universal joint: second axis in frame-2 axes (perpendicular to ``axis``).
     position, velocity
@@ -69,20 +55,23 @@ class Joint:
     drive
         Prescribed first coordinate: an object with ``value(t)``, ``derivative(t)``,
         ``second_derivative(t)`` (a :class:`flexsim.functions.TimeFunction`).
+    parameters
+        The type's scalar parameters by name (screw: ``pitch`` [m/rad]).
     """
 
     def __init__(self, name: str, type: str, body1: str, frame1: str, body2: str, frame2: str,
-                 axis=None, axis2=None, position=None, velocity=None, drive=None):
+                 axis=None, axis2=None, position=None, velocity=None, drive=None,
+                 parameters=None):
         if type not in JOINT_TYPES:
             raise FlexsimError(f"joint {name!r}: unknown type {type!r}; expected one of {sorted(JOINT_TYPES)}")
+        kind: JointType = JOINT_TYPES[type]
         self.name = str(name)
         self.type = type
+        self.kind = kind
         self.body1, self.frame1, self.body2, self.frame2 = body1, frame1, body2, frame2
-        ncons, coords = JOINT_TYPES[type]
-        self.coord_names = coords
-        self.ndof = len(coords)
-        needs_axis = type in ("revolute", "prismatic", "cylindrical", "universal")
-        if needs_axis:
+        self.coord_names = kind.coordinate_names
+        self.ndof = kind.ndof
+        if kind.axis:
             if axis is None:
                 raise FlexsimError(f"joint {name!r}: a {type} joint needs an axis")
             axis = np.asarray(axis, dtype=float).reshape(3)
@@ -90,11 +79,12 @@ class Joint:
                 raise FlexsimError(f"joint {name!r}: axis must not be zero")
             self.axis = axis / np.linalg.norm(axis)
             self.u1, self.u2 = perpendicular_pair(self.axis)
+            self.p1, self.p2 = _plane_pair(self.axis)
         else:
             self.axis = None
-        if type == "universal":
+        if kind.axis2:
             if axis2 is None:
-                raise FlexsimError(f"joint {name!r}: a universal joint needs axis2")
+                raise FlexsimError(f"joint {name!r}: a {type} joint needs axis2")
             a2 = np.asarray(axis2, dtype=float).reshape(3)
             a2 = a2 / np.linalg.norm(a2)
             if abs(a2 @ self.axis) > 1e-9:
@@ -102,19 +92,35 @@ class Joint:
             self.axis2 = a2
             self.c1p = np.cross(self.axis, a2)
             self.d2p = np.cross(a2, self.axis)
-        if drive is not None and type not in ("revolute", "prismatic"):
-            raise FlexsimError(f"joint {name!r}: only revolute and prismatic joints can be driven")
+        given = dict(parameters or {})
+        for par in kind.parameters:
+            value = given.pop(par.name, None)
+            if value is None or not np.isfinite(float(value)) or float(value) == 0.0:
+                raise FlexsimError(f"joint {name!r}: a {type} joint needs a finite nonzero "
+                                   f"{par.name} [{par.unit}], got {value!r}")
+            setattr(self, par.name, float(value))
+        if given:
+            raise FlexsimError(f"joint {name!r}: a {type} joint has no parameter "
+                               f"{', '.join(sorted(given))}")
+        if drive is not None and not kind.drivable:
+            drivable = types_where(lambda t: t.drivable)
+            raise FlexsimError(f"joint {name!r}: only {', '.join(drivable[:-1])} and {drivable[-1]} "
+                               "joints can be driven")
         self.drive = drive
-        self.ncons = ncons + (1 if drive is not None else 0)
+        self.ncons = kind.rows + (1 if drive is not None else 0)
         self.position = None if position is None or len(np.atleast_1d(position)) == 0 else \
             np.asarray(position, dtype=float).reshape(self.ndof)
         self.velocity = None if velocity is None or len(np.atleast_1d(velocity)) == 0 else \
             np.asarray(velocity, dtype=float).reshape(self.ndof)
-        self.angle_dofs = _ANGLE_DOFS.get(type, ())
+        self.angle_dofs = kind.angles
         self.ref = np.zeros(self.ndof)  # unwrapped angles at the last accepted step
         self.last0 = None
         # resolved by the System
         self.ref1 = self.ref2 = None
+
+    def vector(self, name: str) -> np.ndarray:
+        """The joint vector a record names (:mod:`flexsim.joint_types`), in its frame's axes."""
+        return _FRAME_AXES[name] if name in _FRAME_AXES else getattr(self, name)
 
     # ---------------------------------------------------------------- rows
     def constraints(self, k1, k2, t: float, with_u: bool):
@@ -125,31 +131,22 @@ class Joint:
         time derivatives (rheonomic drive), or None.
         """
         parts = []
-        ty = self.type
-        if ty in ("revolute", "spherical", "universal", "fixed"):
-            parts.append(_point(k1, k2, with_u))
-        if ty in ("revolute", "cylindrical"):
-            n2 = k2.direction(self.axis, with_u)
-            parts.append(_dot(k1.direction(self.u1, with_u), n2, with_u))
-            parts.append(_dot(k1.direction(self.u2, with_u), n2, with_u))
-        if ty in ("prismatic", "fixed"):
-            x1 = k1.direction(_EX, with_u)
-            y1 = k1.direction(_EY, with_u)
-            parts.append(_dot(x1, k2.direction(_EY, with_u), with_u))
-            z2 = k2.direction(_EZ, with_u)
-            parts.append(_dot(x1, z2, with_u))
-            parts.append(_dot(y1, z2, with_u))
-        if ty in ("prismatic", "cylindrical"):
-            parts.append(_perp(k1, k2, k1.direction(self.u1, with_u), with_u))
-            parts.append(_perp(k1, k2, k1.direction(self.u2, with_u), with_u))
-        if ty == "universal":
-            parts.append(_dot(k1.direction(self.axis, with_u), k2.direction(self.axis2, with_u), with_u))
+        for prim in self.kind.primitives:
+            if prim.kind == "point":
+                parts.append(_point(k1, k2, with_u))
+            elif prim.kind == "dot":
+                a, b = (self.vector(v) for v in prim.vectors)
+                parts.append(_dot(k1.direction(a, with_u), k2.direction(b, with_u), with_u))
+            elif prim.kind == "perp":
+                parts.append(_perp(k1, k2, k1.direction(self.vector(prim.vectors[0]), with_u), with_u))
+            else:
+                parts.append(self._screw(k1, k2, with_u))
         phit = phitt = None
         if self.drive is not None:
             val, G1, G2, rate, quad = self.coordinate0(k1, k2, with_u)
             d = float(self.drive.value(t))
             r = val - d
-            if self.type == "revolute":
+            if self.kind.first_unit == "rad":
                 r = _wrap(r)
             parts.append((np.array([r]), None if G1 is None else G1[None, :],
                           None if G2 is None else G2[None, :], None if quad is None else np.array([quad])))
@@ -163,35 +160,49 @@ class Joint:
         quad = np.concatenate([p[3] for p in parts]) if with_u else None
         return phi, J1, J2, quad, phit, phitt
 
+    def _screw(self, k1, k2, with_u):
+        """The screw row ``s - pitch * theta`` (modulo ``2 pi |pitch|``)."""
+        s, Gs1, Gs2, _, qs = self._slide(k1, k2, with_u, self.axis)
+        a, Ga1, Ga2, _, qa = self._angle(k1, k2, with_u)
+        p = self.pitch
+        half = np.pi * abs(p)
+        phi = np.array([(s - p * a + half) % (2.0 * half) - half])
+        J1 = None if Gs1 is None else (Gs1 - p * Ga1)[None, :]
+        J2 = None if Gs2 is None else (Gs2 - p * Ga2)[None, :]
+        quad = np.array([qs - p * qa]) if with_u else None
+        return phi, J1, J2, quad
+
     # --------------------------------------------------------- coordinates
     def coordinate0(self, k1, k2, with_u: bool):
         """First coordinate (the drivable one): ``(value, G1, G2, rate, quad)``."""
-        if self.type in ("revolute", "cylindrical"):
+        first = self.kind.coordinates[0]
+        if first.measure == "angle":
             out = self._angle(k1, k2, with_u)
             self.last0 = out[0]  # the integrators' last evaluation, for angle continuity
             return out
-        return self._slide(k1, k2, with_u)
+        return self._slide(k1, k2, with_u, self.vector(first.along))
 
     def coordinates(self, k1, k2, with_u: bool):
         """All coordinates: ``(values (ndof,), G1 (ndof, nv1) | None, G2 | None, rates | None)``.
 
         ``G`` is the Jacobian of the coordinates with respect to the body velocities
-        (exact for revolute and prismatic; the relative angular velocity projected on the
+        (exact for angles and slides; the relative angular velocity projected on the
         axes for universal and spherical joints).
         """
-        ty = self.type
-        if ty == "fixed":
+        coords = self.kind.coordinates
+        if not coords:
             e = np.zeros(0)
             return e, None if k1.body < 0 else np.zeros((0, k1.nvb)), \
                 None if k2.body < 0 else np.zeros((0, k2.nvb)), e if with_u else None
-        if ty in ("revolute", "prismatic"):
-            items = [self.coordinate0(k1, k2, with_u)]
-        elif ty == "cylindrical":
-            items = [self._angle(k1, k2, with_u), self._slide(k1, k2, with_u)]
-        elif ty == "universal":
+        if coords[0].measure == "rotation":
+            return self._spherical(k1, k2, with_u)
+        if coords[0].measure == "universal":
             items = self._universal(k1, k2, with_u)
         else:
-            return self._spherical(k1, k2, with_u)
+            items = [self.coordinate0(k1, k2, with_u)] + [
+                self._angle(k1, k2, with_u, k) if c.measure == "angle"
+                else self._slide(k1, k2, with_u, self.vector(c.along))
+                for k, c in enumerate(coords) if k > 0]
         vals = np.array([it[0] for it in items])
         G1 = None if k1.body < 0 else np.vstack([it[1] for it in items])
         G2 = None if k2.body < 0 else np.vstack([it[2] for it in items])
@@ -202,12 +213,12 @@ class Joint:
         ref = self.ref[dof]
         return ref + _wrap(raw - ref)
 
-    def _angle(self, k1, k2, with_u):
+    def _angle(self, k1, k2, with_u, dof=0):
         n, _, nd, _ = k1.direction(self.axis, with_u)
         u1 = k1.direction(self.u1, False)[0]
         u2 = k1.direction(self.u2, False)[0]
         b = k2.direction(self.u1, False)[0]
-        val = self._unwrap(0, float(np.arctan2(b @ u2, b @ u1)))
+        val = self._unwrap(dof, float(np.arctan2(b @ u2, b @ u1)))
         Jw1, om1, wq1 = k1.omega()
         Jw2, om2, wq2 = k2.omega()
         G1 = None if Jw1 is None else -(n @ Jw1)
@@ -219,8 +230,8 @@ class Joint:
             quad = float(nd @ rel + n @ (wq2 - wq1))
         return val, G1, G2, rate, quad
 
-    def _slide(self, k1, k2, with_u):
-        n, Jn, nd, nq = k1.direction(self.axis, with_u)
+    def _slide(self, k1, k2, with_u, along):
+        n, Jn, nd, nq = k1.direction(along, with_u)
         d = k2.p - k1.p
         val = float(n @ d)
         G1 = None if k1.body < 0 else -(n @ k1.Jp) + d @ Jn
@@ -265,6 +276,16 @@ class Joint:
         """Remember unwrapped angles of an accepted step (for continuity across +-pi)."""
         for k in self.angle_dofs:
             self.ref[k] = values[k]
+
+
+def _plane_pair(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The plane axes of a planar joint with unit normal ``n``: the frame axis most
+    perpendicular to n, projected on the plane and normalized, and ``n x`` that one
+    (x and y for n = z)."""
+    e = np.eye(3)[int(np.argmin(np.abs(n)))]
+    p1 = e - (e @ n) * n
+    p1 = p1 / np.linalg.norm(p1)
+    return p1, np.cross(n, p1)
 
 
 # ------------------------------------------------------------------- primitives

@@ -2,7 +2,8 @@
 
 Built once per :class:`flexsim.mbs.system.System` (at ``finalize``); see
 :mod:`flexsim.mbs.joint_kernels` for the data layout. The primitive list of each joint type
-is the one of :meth:`flexsim.mbs.joints.Joint.constraints` (same rows, same order).
+is its record's (:mod:`flexsim.joint_types`), as in :meth:`flexsim.mbs.joints.Joint.constraints`
+(same rows, same order).
 """
 
 from __future__ import annotations
@@ -11,7 +12,17 @@ import numpy as np
 
 from . import joint_kernels as jk
 
-_EX, _EY, _EZ = np.eye(3)
+#: the compiled kernel's kind of each primitive of :mod:`flexsim.joint_types`
+_KINDS = {"point": jk.POINT, "dot": jk.DOT, "perp": jk.PERP, "screw": jk.SCREW}
+
+
+def _coordinate_primitive(j) -> tuple[int, tuple]:
+    """Kernel kind and vectors of joint ``j``'s first coordinate (an angle about the axis
+    with its perpendicular pair, or a slide along its vector)."""
+    first = j.kind.coordinates[0]
+    if first.measure == "angle":
+        return jk.ANGLE, (j.axis, j.u1, j.u2)
+    return jk.SLIDE, (j.vector(first.along), j.u1, j.u2)
 
 
 class ConstraintProgram:
@@ -65,30 +76,20 @@ class ConstraintProgram:
             PV.append(np.concatenate(vs))
             return row + (3 if kind == jk.POINT else 1)
 
+        screws = []  # (primitive index, pitch)
         for i, j in enumerate(system.joints):
             r = int(system.row_start[i])
             f1, f2 = frame(j.ref1), frame(j.ref2)
-            ty = j.type
-            if ty in ("revolute", "spherical", "universal", "fixed"):
-                r = prim(jk.POINT, r, f1, f2)
-            if ty in ("revolute", "cylindrical"):
-                r = prim(jk.DOT, r, f1, f2, j.u1, j.axis)
-                r = prim(jk.DOT, r, f1, f2, j.u2, j.axis)
-            if ty in ("prismatic", "fixed"):
-                r = prim(jk.DOT, r, f1, f2, _EX, _EY)
-                r = prim(jk.DOT, r, f1, f2, _EX, _EZ)
-                r = prim(jk.DOT, r, f1, f2, _EY, _EZ)
-            if ty in ("prismatic", "cylindrical"):
-                r = prim(jk.PERP, r, f1, f2, j.u1)
-                r = prim(jk.PERP, r, f1, f2, j.u2)
-            if ty == "universal":
-                r = prim(jk.DOT, r, f1, f2, j.axis, j.axis2)
+            for p in j.kind.primitives:
+                if p.kind == "screw":
+                    screws.append((len(PI), j.pitch))
+                    r = prim(jk.SCREW, r, f1, f2, j.axis, j.u1, j.u2)
+                else:
+                    r = prim(_KINDS[p.kind], r, f1, f2, *(j.vector(v) for v in p.vectors))
             if j.drive is not None:
                 self.drive_prims.append((len(PI), j))
-                if ty == "revolute":
-                    r = prim(jk.ANGLE, r, f1, f2, j.axis, j.u1, j.u2)
-                else:
-                    r = prim(jk.SLIDE, r, f1, f2, j.axis)
+                kind, vecs = _coordinate_primitive(j)
+                r = prim(kind, r, f1, f2, *vecs)
             if r != system.row_start[i + 1]:  # pragma: no cover - a programming error
                 raise RuntimeError(f"joint {j.name!r}: primitive rows do not match")
         self.FI = np.array(FI, dtype=np.int64).reshape(-1, 8)
@@ -97,12 +98,13 @@ class ConstraintProgram:
         self.PI = np.array(PI, dtype=np.int64).reshape(-1, 4)
         self.PV = np.array(PV, dtype=float).reshape(-1, 9)
         self.PD = np.zeros((len(PI), 3))
+        for k, pitch in screws:
+            self.PD[k, 0] = pitch  # a screw row's constant: its pitch [m/rad]
         self._coord: dict = {}
         for j in system.joints:
-            if j.type in ("revolute", "cylindrical", "prismatic"):
-                kind = jk.SLIDE if j.type == "prismatic" else jk.ANGLE
-                self._coord[j.name] = (kind, frame(j.ref1), frame(j.ref2),
-                                       np.concatenate([j.axis, j.u1, j.u2]))
+            if j.kind.first_exact:
+                kind, vecs = _coordinate_primitive(j)
+                self._coord[j.name] = (kind, frame(j.ref1), frame(j.ref2), np.concatenate(vecs))
         names = list(self._coord)
         self._cnames = names
         self.CI = np.array([self._coord[n][:3] for n in names], dtype=np.int64).reshape(-1, 3)
@@ -136,7 +138,7 @@ class ConstraintProgram:
             self.PI, self.PV, self.PD, self.nrows, self.FI, self.FS, self.FM,
             c.x, c.R, c.q, uu, self.nv, bool(with_u and u is not None))
         for k, j in self.drive_prims:
-            j.last0 = j._unwrap(0, float(raw[k])) if j.type == "revolute" else float(raw[k])
+            j.last0 = j._unwrap(0, float(raw[k])) if j.kind.first_unit == "rad" else float(raw[k])
         return phi, B, phit, rhs
 
     def reactions(self, c, B_full, lam_full) -> np.ndarray:
@@ -145,8 +147,9 @@ class ConstraintProgram:
                             self._empty)
 
     def all_coordinates(self, c, u) -> dict:
-        """``{joint name: (value, rate)}`` of every revolute, prismatic and cylindrical joint's
-        first coordinate (one compiled call; angles unwrapped against the joints' references)."""
+        """``{joint name: (value, rate)}`` of every joint's first coordinate that is an angle or
+        a slide (:attr:`flexsim.joint_types.JointType.first_exact`); one compiled call, angles
+        unwrapped against the joints' references."""
         if not self._cnames:
             return {}
         raw, rates = jk.joint_coordinates(self.CI, self.CV, self.FI, self.FS, self.FM, c.x, c.R,

@@ -18,15 +18,12 @@ import numpy as np
 
 from flexsim import functions as tf
 from flexsim.errors import FlexsimError, ModelFileError
+from flexsim.joint_types import JOINT_TYPES, JointType, types_where
 
 from .auto_modes import apply_auto_modes, is_auto
 from .fields import Section, did_you_mean
 from .signals import parse_signals
 from .spec import (
-    DRIVABLE_JOINTS,
-    JOINT_COORDINATES,
-    JOINTS_WITH_AXIS,
-    JOINTS_WITH_AXIS2,
     BeamBodySpec,
     BumpStopSpec,
     FrameSpec,
@@ -54,7 +51,8 @@ BODY_TYPES = ("rigid", "modal", "beam")
 COMMON_BODY_KEYS = ("type", "position", "rotation", "frames")
 RIGID_KEYS = COMMON_BODY_KEYS + ("mass", "inertia", "com", "shape")
 MODAL_KEYS = COMMON_BODY_KEYS + ("sid", "modes", "damping", "second_order", "mesh")
-JOINT_KEYS = ("type", "body1", "frame1", "body2", "frame2", "axis", "axis2", "initial", "drive")
+JOINT_KEYS = ("type", "body1", "frame1", "body2", "frame2", "axis", "axis2", "initial", "drive") + \
+    tuple(sorted({p.name for t in JOINT_TYPES.values() for p in t.parameters}))
 FORCE_TYPES = ("spring_damper", "joint_spring_damper", "bump_stop", "friction", "joint_force", "force",
                "torque")
 #: Relative tolerance of the triangle inequality of principal moments of inertia.
@@ -410,14 +408,24 @@ def _frame_ref(sec: Section, key: str, body: str, bodies, world) -> str:
     return name
 
 
-def _joint_ref(sec: Section, joints, types: tuple[str, ...], key: str = "joint",
+def _first_exact(t: JointType) -> bool:
+    return t.first_exact
+
+
+def _has_friction(t: JointType) -> bool:
+    return t.friction is not None
+
+
+def _joint_ref(sec: Section, joints, accepts, key: str = "joint",
                allow_driven: bool = False) -> JointSpec:
+    """The joint that ``sec[key]`` names; its type's record must pass ``accepts``."""
     name = sec.string(key)
     if name not in joints:
         raise sec.error(f"no joint {name!r}{did_you_mean(name, joints)} (joints: {', '.join(joints) or 'none'})",
                         key)
     joint = joints[name]
-    if joint.type not in types:
+    if not accepts(JOINT_TYPES[joint.type]):
+        types = types_where(accepts)
         raise sec.error(f"joint {name!r} is {joint.type}; expected a {' or '.join(types)} joint", key)
     if joint.drive is not None and not allow_driven:
         raise sec.error(f"joint {name!r} is driven (its coordinate is prescribed), so this element "
@@ -429,7 +437,8 @@ def _joint_ref(sec: Section, joints, types: tuple[str, ...], key: str = "joint",
 def parse_joint(sec: Section, bodies, world) -> JointSpec:
     """``[joints.NAME]``."""
     sec.check_keys(JOINT_KEYS, required=("type", "body1", "body2"))
-    jtype = sec.string("type", choices=tuple(JOINT_COORDINATES))
+    jtype = sec.string("type", choices=tuple(JOINT_TYPES))
+    kind = JOINT_TYPES[jtype]
     name = sec.key.split(".", 1)[1]
     body1 = _body_ref(sec, "body1", bodies)
     body2 = _body_ref(sec, "body2", bodies)
@@ -437,18 +446,20 @@ def parse_joint(sec: Section, bodies, world) -> JointSpec:
         raise sec.error(f"body1 and body2 are both {body1!r}; a joint connects two different bodies", "body2")
     frame1 = _frame_ref(sec, "frame1", body1, bodies, world)
     frame2 = _frame_ref(sec, "frame2", body2, bodies, world)
-    for key, types in (("axis", JOINTS_WITH_AXIS), ("axis2", JOINTS_WITH_AXIS2)):
-        if key in sec and jtype not in types:
+    for key, needed in (("axis", kind.axis), ("axis2", kind.axis2)):
+        if key in sec and not needed:
             raise sec.error(f"a {jtype} joint has no {key}", key)
-        if key not in sec and jtype in types:
+        if key not in sec and needed:
             raise sec.error(f"a {jtype} joint needs {key} = [x, y, z]", key)
     axis = sec.axis("axis", None)
     axis2 = sec.axis("axis2", None)
-    ndof = len(JOINT_COORDINATES[jtype])
+    parameters = _joint_parameters(sec, kind)
+    ndof = kind.ndof
     drive = None
     if "drive" in sec:
-        if jtype not in DRIVABLE_JOINTS:
-            raise sec.error(f"a {jtype} joint cannot be driven (only {', '.join(DRIVABLE_JOINTS)})", "drive")
+        if not kind.drivable:
+            drivable = ", ".join(types_where(lambda t: t.drivable))
+            raise sec.error(f"a {jtype} joint cannot be driven (only {drivable})", "drive")
         if "initial" in sec:
             raise sec.error("a driven joint takes its initial position and velocity from the drive; "
                             "remove 'initial'", "initial")
@@ -457,7 +468,26 @@ def parse_joint(sec: Section, bodies, world) -> JointSpec:
         velocity = np.array([drive.derivative(0.0)])
     else:
         position, velocity = _initial(sec.table("initial", None), jtype, ndof)
-    return JointSpec(name, jtype, body1, frame1, body2, frame2, axis, axis2, position, velocity, drive)
+    return JointSpec(name, jtype, body1, frame1, body2, frame2, axis, axis2, position, velocity, drive,
+                     parameters)
+
+
+def _joint_parameters(sec: Section, kind: JointType) -> dict[str, float]:
+    """The scalar parameters of the joint's type (finite, nonzero); another type's are refused."""
+    known = {p.name for p in kind.parameters}
+    for key in sorted({p.name for t in JOINT_TYPES.values() for p in t.parameters} - known):
+        if key in sec:
+            raise sec.error(f"a {kind.name} joint has no {key}", key)
+    out = {}
+    for par in kind.parameters:
+        if par.name not in sec:
+            raise sec.error(f"a {kind.name} joint needs {par.name} = ... in {par.unit} ({par.meaning})",
+                            par.name)
+        value = sec.number(par.name, unit=par.unit)
+        if value == 0.0:
+            raise sec.error(f"expected a nonzero {par.name} in {par.unit} ({par.meaning}), got 0", par.name)
+        out[par.name] = value
+    return out
 
 
 def _initial(sec: Section | None, jtype: str, ndof: int) -> tuple[np.ndarray, np.ndarray]:
@@ -468,7 +498,7 @@ def _initial(sec: Section | None, jtype: str, ndof: int) -> tuple[np.ndarray, np
     if ndof == 0:
         raise sec.error("a fixed joint has no coordinates to initialize")
     sec.check_keys(("position", "velocity"))
-    names = ", ".join(JOINT_COORDINATES[jtype])
+    names = ", ".join(JOINT_TYPES[jtype].coordinate_names)
     values = []
     for key in ("position", "velocity"):
         if key not in sec:
@@ -549,7 +579,7 @@ def parse_force(sec: Section, bodies, world, joints):
             length=sec.number("length", 0.0, unit="m", nonnegative=True))
     if ftype == "joint_spring_damper":
         sec.check_keys(("type", "joint", "stiffness", "damping", "offset"), required=("joint",))
-        joint = _joint_ref(sec, joints, ("revolute", "prismatic", "cylindrical", "universal"))
+        joint = _joint_ref(sec, joints, _first_exact)
         return JointSpringDamperSpec(
             name, joint.name, sec.number("stiffness", 0.0, unit="N/m or N m/rad", nonnegative=True),
             sec.number("damping", 0.0, unit="N s/m or N m s/rad", nonnegative=True),
@@ -571,7 +601,7 @@ def parse_force(sec: Section, bodies, world, joints):
 def _bump_stop(sec: Section, name: str, joints) -> BumpStopSpec:
     sec.check_keys(("type", "joint", "lower", "upper", "stiffness", "damping", "exponent"),
                    required=("joint", "stiffness"))
-    joint = _joint_ref(sec, joints, ("revolute", "prismatic"))
+    joint = _joint_ref(sec, joints, _first_exact)
     lower = sec.number("lower", -float("inf"), unit="m or rad", allow_inf=True)
     upper = sec.number("upper", float("inf"), unit="m or rad", allow_inf=True)
     if not lower < upper:
@@ -587,10 +617,10 @@ def _bump_stop(sec: Section, name: str, joints) -> BumpStopSpec:
 def _joint_force(sec: Section, name: str, joints) -> JointForceSpec:
     sec.check_keys(("type", "joint", "argument", "period", "function", "argument_speed"),
                    required=("joint", "function"))
-    joint = _joint_ref(sec, joints, ("revolute", "prismatic"))
+    joint = _joint_ref(sec, joints, _first_exact)
     argument = joint.name
     if "argument" in sec:
-        argument = _joint_ref(sec, joints, ("revolute", "prismatic", "cylindrical"), key="argument",
+        argument = _joint_ref(sec, joints, _first_exact, key="argument",
                               allow_driven=True).name
     period = None
     if "period" in sec:
@@ -602,18 +632,21 @@ def _joint_force(sec: Section, name: str, joints) -> JointForceSpec:
 
 def _friction(sec: Section, name: str, joints) -> FrictionSpec:
     sec.check_keys(("type", "joint", "coefficient", "force", "v_reg", "radius"), required=("joint",))
-    joint = _joint_ref(sec, joints, ("revolute", "prismatic"))
+    joint = _joint_ref(sec, joints, _has_friction)
     coefficient = sec.number("coefficient", 0.0, nonnegative=True)
     force = sec.number("force", 0.0, unit="N or N m", nonnegative=True)
     if coefficient == 0.0 and force == 0.0:
         raise sec.error("give a friction coefficient > 0 or a Coulomb force > 0", "coefficient")
     radius = None
-    if joint.type == "revolute" and coefficient > 0.0:
+    pin = JOINT_TYPES[joint.type].friction == "pin"
+    if pin and coefficient > 0.0:
         if "radius" not in sec:
-            raise sec.error("friction with a coefficient in a revolute joint needs the pin radius "
+            raise sec.error(f"friction with a coefficient in a {joint.type} joint needs the pin radius "
                             "radius = ... in m (torque = coefficient * |reaction| * radius)", "radius")
         radius = sec.number("radius", unit="m", positive=True)
     elif "radius" in sec:
-        raise sec.error("radius is only used with a coefficient on a revolute joint", "radius")
+        raise sec.error("radius is only used with a coefficient on a pin joint ("
+                        + ", ".join(types_where(lambda t: t.friction == "pin")) + ")",
+                        "radius")
     return FrictionSpec(name, joint.name, coefficient, force,
                         sec.number("v_reg", 1e-3, unit="m/s or rad/s", positive=True), radius)

@@ -27,7 +27,9 @@ from typing import Mapping
 import numpy as np
 
 from .fields import Section, did_you_mean
-from .spec import FORCE_VALUE_COLUMNS, JOINT_COORDINATES, JOINT_UNITS, BodySpec, ForceSpec, JointSpec, SignalSpec
+from flexsim.joint_types import JOINT_TYPES
+
+from .spec import FORCE_VALUE_COLUMNS, BodySpec, ForceSpec, JointSpec, SignalSpec
 
 AXES = {"x": 0, "y": 1, "z": 2}
 REACTIONS = {"fx": 0, "fy": 1, "fz": 2, "mx": 3, "my": 4, "mz": 5}
@@ -130,8 +132,9 @@ def _joint_signal(text: str, joint: JointSpec, rest: list[str]) -> SignalSpec:
             i = _number(rest[0], f"{qty} of joint {joint.name!r}", ndof)
         else:
             raise _Bad(f"too many parts after {qty!r}")
-        unit = JOINT_UNITS[joint.type][i] + ("/s" if qty == "velocity" else "")
-        name = JOINT_COORDINATES[joint.type][i]
+        coordinate = JOINT_TYPES[joint.type].coordinates[i]
+        unit = coordinate.unit + ("/s" if qty == "velocity" else "")
+        name = coordinate.name
         return _pick(text, f"{src}/{qty}", unit, f"{joint.name} {name}" + (" rate" if qty == "velocity" else ""),
                      i, ndof)
     if qty == "reaction":
@@ -148,7 +151,7 @@ def _force_unit(force: ForceSpec, joints: Mapping[str, JointSpec]) -> str:
     if force.type == "torque":
         return "N m"
     joint = joints[force.joint]
-    return "N m" if joint.type == "revolute" else "N"
+    return JOINT_TYPES[joint.type].force_unit
 
 
 def _force_signal(text: str, force: ForceSpec, rest: list[str], joints) -> SignalSpec:

@@ -26,37 +26,24 @@ from typing import TYPE_CHECKING, Mapping, Union
 
 import numpy as np
 
+from flexsim.joint_types import JOINT_TYPES
+
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from fembs_py.sid.model import SID
     from flexsim.functions import TimeFunction
 
 #: Joint types and the names of their coordinates (the order of ``position``,
-#: ``velocity`` arrays and of the results ``/joints/<name>/position`` columns).
+#: ``velocity`` arrays and of the results ``/joints/<name>/position`` columns): a view of
+#: the records in :mod:`flexsim.joint_types`, which say everything else about a type.
 #: Spherical: rotation vector (axis * angle) of frame2 relative to frame1,
 #: resolved in frame1 axes [rad]; its velocity is the relative angular
 #: velocity in frame1 axes [rad/s].
 JOINT_COORDINATES: Mapping[str, tuple[str, ...]] = {
-    "revolute": ("angle",),
-    "prismatic": ("displacement",),
-    "cylindrical": ("angle", "displacement"),
-    "universal": ("angle1", "angle2"),
-    "spherical": ("rx", "ry", "rz"),
-    "fixed": (),
-}
+    name: t.coordinate_names for name, t in JOINT_TYPES.items()}
 
 #: Units of each joint coordinate, same order as :data:`JOINT_COORDINATES`.
-JOINT_UNITS: Mapping[str, tuple[str, ...]] = {
-    "revolute": ("rad",),
-    "prismatic": ("m",),
-    "cylindrical": ("rad", "m"),
-    "universal": ("rad", "rad"),
-    "spherical": ("rad", "rad", "rad"),
-    "fixed": (),
-}
+JOINT_UNITS: Mapping[str, tuple[str, ...]] = {name: t.units for name, t in JOINT_TYPES.items()}
 
-#: Joint types that carry an ``axis`` (in frame1 axes) / an ``axis2`` (in frame2 axes).
-JOINTS_WITH_AXIS = ("revolute", "prismatic", "cylindrical", "universal")
-JOINTS_WITH_AXIS2 = ("universal",)
 #: Columns of ``/forces/<name>/value`` per force-element type: the generalized
 #: force on the joint coordinate or the spring tension [N or N m], or for loads
 #: the applied vector in world axes.
@@ -69,8 +56,6 @@ FORCE_VALUE_COLUMNS: Mapping[str, tuple[str, ...]] = {
     "force": ("x", "y", "z"),
     "torque": ("x", "y", "z"),
 }
-#: Joint types that accept a ``drive`` (one coordinate, prescribed in time).
-DRIVABLE_JOINTS = ("revolute", "prismatic")
 
 
 @dataclass(frozen=True, eq=False)
@@ -298,8 +283,8 @@ class JointSpec:
         The two bodies (``"world"`` allowed) and frames; the joint acts between
         frame1 (on body1) and frame2 (on body2).
     axis
-        Unit joint axis in frame1 axes (revolute, prismatic, cylindrical,
-        universal first axis); None for the other types.
+        Unit joint axis in frame1 axes (revolute, prismatic, cylindrical, screw,
+        universal first axis, planar normal); None for the other types.
     axis2
         Universal joint: unit second axis in frame2 axes; None otherwise.
     position, velocity
@@ -309,8 +294,10 @@ class JointSpec:
         prescribed and the assembly keeps the bodies' guesses as far as the constraints allow.
         In an ``initial`` table a missing key means zeros.
     drive
-        Prescribed coordinate (revolute, prismatic) as a function of time, or None.
+        Prescribed first coordinate (the drivable types) as a function of time, or None.
         With a drive, ``position``/``velocity`` are the drive's values at t = 0.
+    parameters
+        The type's scalar parameters by name, in SI units (screw: ``pitch`` [m/rad]).
     """
 
     name: str
@@ -324,11 +311,12 @@ class JointSpec:
     position: np.ndarray = field(default_factory=lambda: np.zeros(0))
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(0))
     drive: "TimeFunction | None" = None
+    parameters: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def ndof(self) -> int:
         """Number of joint coordinates."""
-        return len(JOINT_COORDINATES[self.type])
+        return JOINT_TYPES[self.type].ndof
 
 
 @dataclass(frozen=True, eq=False)

@@ -356,11 +356,11 @@ def _signal_key(text: str) -> str:
 def _joint_units(model) -> dict[str, str]:
     if model is None:
         return {}
-    from flexsim.model.spec import JOINT_UNITS
+    from flexsim.joint_types import JOINT_TYPES
 
     units = {}
     for name, joint in model.joints.items():
-        u = JOINT_UNITS[joint.type]
+        u = JOINT_TYPES[joint.type].units
         units[f"joints/{name}/position"] = ", ".join(u)
         units[f"joints/{name}/velocity"] = ", ".join(f"{x}/s" for x in u)
         units[f"joints/{name}/reaction"] = "N, N, N, N m, N m, N m"

@@ -55,7 +55,7 @@ def _target_rows(system, ev, kind: str):
             rows.append(G[k])
             vals.append(float(cur[k]))
             tgts.append(float(target[k]))
-            ang.append(kind == "position" and (k in j.angle_dofs or j.type == "spherical"))
+            ang.append(kind == "position" and (k in j.angle_dofs or j.kind.rotation_vector))
     if not rows:
         return np.zeros((0, lay.nv)), np.zeros(0), np.zeros(0), np.zeros(0, bool)
     return np.array(rows), np.array(vals), np.array(tgts), np.array(ang)
@@ -134,7 +134,7 @@ def assemble_positions(system, t0, c, tol=1e-10, maxit=50):
     """Configuration satisfying the position constraints (and the honored joint values)."""
     for j in system.joints:
         if j.position is not None:
-            j.ref[: j.ndof] = j.position if j.type != "spherical" else 0.0
+            j.ref[: j.ndof] = j.position if not j.kind.rotation_vector else 0.0
         elif j.drive is not None:
             j.ref[0] = float(j.drive.value(t0))
     lay = system.layout
@@ -348,13 +348,14 @@ def _drive_rows(system, moving: bool = False) -> dict[int, str]:
 
 
 def _planar_normal(system, ev, R, B_dropped) -> np.ndarray | None:
-    """A revolute or cylindrical joint axis n (world) for which every row of ``B_dropped``
+    """A joint axis n (world) of a type whose record calls it a plane normal (revolute,
+    cylindrical, planar) for which every row of ``B_dropped``
     vanishes on the planar motions (body velocities normal to n, angular velocities along n,
     any elastic rates), or None."""
     lay = system.layout
     seen: list[np.ndarray] = []
     for j in system.joints:
-        if j.type not in ("revolute", "cylindrical"):
+        if not j.kind.plane_normal:
             continue
         n = ev.frame(j.ref1).rotation() @ j.axis
         if any(abs(abs(float(n @ m)) - 1.0) < 1e-9 for m in seen):
@@ -505,14 +506,14 @@ def unmet_initial_values(system, t0, c, u) -> list[str]:
             continue
         vals, _, _, rates = ev.joint_coordinates(j)
         for kind, target, got in (("position", j.position, vals), ("velocity", j.velocity, rates)):
-            if target is None or (kind == "position" and j.type == "spherical"):
+            if target is None or (kind == "position" and j.kind.rotation_vector):
                 continue
             for k, want in enumerate(np.atleast_1d(target)):
                 want = float(want)
                 if kind == "velocity" and want == 0.0:
                     continue
                 diff = float(got[k]) - want
-                unit = "rad" if k in j.angle_dofs else "m"
+                unit = j.kind.coordinates[k].unit
                 if kind == "position" and unit == "rad":
                     diff = float(_wrap(diff))
                 if abs(diff) > INITIAL_TOLERANCE * max(1.0, abs(want)):

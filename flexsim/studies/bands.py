@@ -2,9 +2,9 @@
 
 Excitation frequencies [Hz] of a model:
 
-- a driven revolute joint: its largest rotation rate ``max |theta'| / 2 pi``
-  (a body turning at that rate sees gravity and unbalance forces once per turn);
-- a driven prismatic joint and every force/torque time function: its RMS
+- a driven joint that turns (its coordinate an angle: revolute, screw): its largest
+  rotation rate ``max |theta'| / 2 pi`` (a body turning at that rate sees gravity and unbalance forces once per turn);
+- a driven joint that slides (prismatic) and every force/torque time function: its RMS
   frequency ``sqrt(mean(x''^2) / mean((x' - mean x')^2)) / 2 pi`` for a drive,
   ``sqrt(mean(F'^2) / mean((F - mean F)^2)) / 2 pi`` for a force, sampled over
   the run (exact for a harmonic; a ramp or a smooth start gives a low frequency
@@ -40,6 +40,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from flexsim.errors import FlexsimError
+from flexsim.joint_types import JOINT_TYPES
 
 log = logging.getLogger("flexsim.studies.bands")
 
@@ -124,9 +125,14 @@ def significant_harmonics(values: Sequence[float], fraction: float = ENERGY_FRAC
     return Harmonics(k + 1, float(cumulative[k]))
 
 
+def _first_unit(joint) -> str:
+    """Unit of a joint's first coordinate, from its type's record (``"rad"`` without a type)."""
+    return JOINT_TYPES[getattr(joint, "type", "revolute")].first_unit
+
+
 def _argument_speed(fo, joint, t: np.ndarray, speeds: Mapping[str, float]) -> tuple[float | None, str]:
     """``(speed [rad/s or m/s], where it comes from)`` of a joint_force's argument; None if unknown."""
-    unit = "m/s" if getattr(joint, "type", "revolute") == "prismatic" else "rad/s"
+    unit = _first_unit(joint) + "/s"
     drive = getattr(joint, "drive", None)
     if drive is not None:
         v = float(np.max(np.abs(_on(t, drive.derivative(t)))))
@@ -178,7 +184,7 @@ def joint_force_frequency(fo, joint, t: np.ndarray, speeds: Mapping[str, float] 
         f = _rms_frequency(_on(t, fn.value(x)), _on(t, fn.derivative(x)) * xd)
         return f, f"joint_force {fo.name}: function along the argument ({source})"
     x = np.arange(HARMONIC_SAMPLES) * (float(period) / HARMONIC_SAMPLES)
-    unit = "m" if getattr(joint, "type", "revolute") == "prismatic" else "rad"
+    unit = _first_unit(joint)
     h = significant_harmonics(_on(x, fn.value(x)))
     f1 = v / float(period)
     if h.highest == 0:
@@ -201,7 +207,7 @@ def _excitations(model, t_end: float | None, speeds: Mapping[str, float] | None
         if drive is None:
             continue
         v = _on(t, drive.derivative(t))
-        if j.type == "revolute":
+        if _first_unit(j) == "rad":  # a turning drive: its rotation rate
             f = float(np.max(np.abs(v))) / (2.0 * math.pi)
             out.append((f, f"joint {j.name}: drive up to {2 * math.pi * f:.4g} rad/s"))
         else:

@@ -16,7 +16,7 @@ def test_joint_errors():
         Joint("j", "revolute", "world", "origin", "b", "origin")
     with pytest.raises(FlexsimError, match="axis2 must be perpendicular"):
         Joint("j", "universal", "world", "origin", "b", "origin", axis=[1, 0, 0], axis2=[1, 1, 0])
-    with pytest.raises(FlexsimError, match="only revolute and prismatic joints can be driven"):
+    with pytest.raises(FlexsimError, match="only revolute, prismatic and screw joints can be driven"):
         Joint("j", "spherical", "world", "origin", "b", "origin", drive=object())
 
 

@@ -375,3 +375,32 @@ def test_beam_initial_velocity_rejected(write_model):
     velocity = [1, 0, 0]
     """
     check(write_model, text, "bodies.blade.velocity", "no initial velocity keys")
+
+
+# ------------------------------------------------------- screw and planar joints
+SCREW = PENDULUM.replace('type = "revolute"', 'type = "screw"')
+
+
+@pytest.mark.parametrize("text, key, fragment", [
+    (SCREW, "joints.pin.pitch", r"a screw joint needs pitch = \.\.\. in m/rad"),
+    (SCREW + "pitch = 0.0\n", "joints.pin.pitch", "expected a nonzero pitch in m/rad"),
+    (SCREW + "pitch = 'fine'\n", "joints.pin.pitch", "number"),
+    (PENDULUM + "pitch = 0.01\n", "joints.pin.pitch", "a revolute joint has no pitch"),
+    (PENDULUM.replace('type = "revolute"', 'type = "planar"') + "drive = { type = 'constant_speed', speed = 1.0 }\n",
+     "joints.pin.drive", "cannot be driven"),
+])
+def test_screw_and_planar_errors(write_model, text, key, fragment):
+    check(write_model, text, key, fragment)
+
+
+def test_screw_and_planar_load(write_model):
+    spec = load_model(write_model(SCREW + "pitch = -0.005\ninitial = { position = 0.5 }\n"))
+    pin = spec.joints["pin"]
+    assert pin.parameters == {"pitch": -0.005} and pin.ndof == 1
+    from flexsim.build import build_system
+
+    assert build_system(spec).joint("pin").pitch == -0.005  # the mechanics gets the pitch
+    text = PENDULUM.replace('type = "revolute"', 'type = "planar"') + \
+        "initial = { position = [0.1, 0.2, 0.3] }\n"
+    spec = load_model(write_model(text))
+    assert spec.joints["pin"].ndof == 3 and spec.joints["pin"].parameters == {}
