@@ -84,12 +84,12 @@ def assemble(points: np.ndarray, tets: np.ndarray, lam: np.ndarray, mu: np.ndarr
         except ImportError:
             kernel = "numpy"
     if kernel == "numba":
-        from .elements import MASS_DEGREE, STIFFNESS_DEGREE, _rule
+        from .elements import MASS_DEGREE, STIFFNESS_DEGREE, rule
         from .kernels_numba import assemble_numba
 
         nn = tets.shape[1]
-        _, dNk, Wk = _rule(nn, STIFFNESS_DEGREE[nn])
-        Nm, dNm, Wm = _rule(nn, MASS_DEGREE[nn])
+        _, dNk, Wk = rule(nn, STIFFNESS_DEGREE[nn])
+        Nm, dNm, Wm = rule(nn, MASS_DEGREE[nn])
         assemble_numba(np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(tets),
                        np.ascontiguousarray(dNk), np.ascontiguousarray(Wk), np.ascontiguousarray(Nm),
                        np.ascontiguousarray(dNm), np.ascontiguousarray(Wm),

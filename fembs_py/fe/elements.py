@@ -4,7 +4,9 @@ Reference tetrahedron with vertices (0,0,0), (1,0,0), (0,1,0), (0,0,1); barycent
 L0 = 1 - xi - eta - zeta, L1 = xi, L2 = eta, L3 = zeta. Local node order is meshio's
 (vertices, then mid-edge nodes on (0,1), (1,2), (2,0), (0,3), (1,3), (2,3)).
 Quadrature rules come from scikit-fem. All kernels are batched over elements:
-no Python loop over elements.
+no Python loop over elements. The one tet library of fembs: stiffness and mass here, the
+initial-stress (geometric) stiffness in :mod:`fembs_py.geometric.kernel` on the same shape
+functions, rules, Jacobians and Lame parameters.
 """
 
 from __future__ import annotations
@@ -13,12 +15,16 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..errors import MaterialError
 from ..mesh.model import TET10_EDGES
 
 #: Quadrature degree of the stiffness (tet10: gradients are linear, so degree 2
 #: is exact for straight-sided elements) and of the mass (N_a N_b: degree 4 for tet10).
 STIFFNESS_DEGREE = {4: 1, 10: 2}
 MASS_DEGREE = {4: 2, 10: 4}
+#: ... and of the initial-stress matrix ``grad N . sigma . grad N`` (tet10: cubic on
+#: straight-sided elements, sigma linear; tet4: constant).
+GEOMETRIC_DEGREE = {4: 1, 10: 3}
 
 _DL = np.array([[-1.0, -1.0, -1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
 
@@ -49,7 +55,9 @@ def shape_functions(nn: int, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @lru_cache(maxsize=None)
-def _rule(nn: int, degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def rule(nn: int, degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Shape functions ``N`` (nq, nn), reference gradients ``dN`` (nq, nn, 3) and weights
+    ``W`` (nq,) (sum 1/6) of scikit-fem's tet rule exact to ``degree``."""
     from skfem.quadrature import get_quadrature
     from skfem.refdom import RefTet
 
@@ -58,13 +66,34 @@ def _rule(nn: int, degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return N, dN, W
 
 
-def _jacobians(x: np.ndarray, dN: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """detJ (e, q) and physical gradients (e, q, nn, 3) for element node coords x (e, nn, 3)."""
-    J = np.einsum("eai,qaj->eqij", x, dN)  # J_ij = dx_i/dxi_j
-    det = np.linalg.det(J)
-    inv = np.linalg.inv(J)
-    G = np.einsum("qaj,eqji->eqai", dN, inv)
-    return det, G
+def lame_arrays(lam, mu, ne: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lame constants [Pa] broadcast to (ne,), checked: mu > 0 and 3 lam + 2 mu > 0 (that is,
+    E > 0 and -1 < nu < 0.5), finite; a :class:`MaterialError` otherwise."""
+    lam = np.broadcast_to(np.asarray(lam, dtype=float), (ne,))
+    mu = np.broadcast_to(np.asarray(mu, dtype=float), (ne,))
+    if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(mu)) and np.all(mu > 0)
+            and np.all(3.0 * lam + 2.0 * mu > 0)):
+        raise MaterialError("need finite Lame constants with mu > 0 and 3 lam + 2 mu > 0 [Pa] "
+                            "(E > 0, -1 < nu < 0.5) for every element")
+    return lam, mu
+
+
+def jacobian(x: np.ndarray, dN: np.ndarray) -> np.ndarray:
+    """J (e, q, 3, 3), ``J_ij = dx_i/dxi_j``, for element node coords x (e, nn, 3) [m] and
+    reference gradients dN (q, nn, 3)."""
+    return np.einsum("eai,qaj->eqij", x, dN)
+
+
+def gradients(J: np.ndarray, dN: np.ndarray) -> np.ndarray:
+    """Physical shape-function gradients (e, q, nn, 3) [1/m] from the Jacobians J (regular)."""
+    return np.einsum("qaj,eqji->eqai", dN, np.linalg.inv(J))
+
+
+def jacobians(x: np.ndarray, dN: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """detJ (e, q), signed, and physical gradients (e, q, nn, 3) [1/m] for element node
+    coords x (e, nn, 3) [m] and reference gradients dN (q, nn, 3)."""
+    J = jacobian(x, dN)
+    return np.linalg.det(J), gradients(J, dN)
 
 
 def stiffness_blocks(x: np.ndarray, lam: np.ndarray | float, mu: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
@@ -85,8 +114,8 @@ def stiffness_blocks(x: np.ndarray, lam: np.ndarray | float, mu: np.ndarray | fl
         (e, q) Jacobian determinants at the stiffness quadrature points (for checks).
     """
     nn = x.shape[1]
-    _, dN, W = _rule(nn, STIFFNESS_DEGREE[nn])
-    det, G = _jacobians(x, dN)
+    _, dN, W = rule(nn, STIFFNESS_DEGREE[nn])
+    det, G = jacobians(x, dN)
     wdet = det * W[None, :]
     lam = np.broadcast_to(np.asarray(lam, dtype=float), (len(x),))
     mu = np.broadcast_to(np.asarray(mu, dtype=float), (len(x),))
@@ -107,8 +136,8 @@ def scalar_mass(x: np.ndarray, rho: np.ndarray | float) -> np.ndarray:
     The 3x3 block of the full mass matrix between nodes a and b is m_ab * I3.
     """
     nn = x.shape[1]
-    N, dN, W = _rule(nn, MASS_DEGREE[nn])
-    det, _ = _jacobians(x, dN)
+    N, dN, W = rule(nn, MASS_DEGREE[nn])
+    det, _ = jacobians(x, dN)
     rho = np.broadcast_to(np.asarray(rho, dtype=float), (len(x),))
     wdet = det * W[None, :] * rho[:, None]
     return np.einsum("eq,qa,qb->eab", wdet, N, N, optimize=True)

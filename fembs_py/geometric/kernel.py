@@ -1,6 +1,9 @@
 """Element kernels: stresses and initial-stress (geometric) stiffness of tetrahedra.
 
-All functions take plain arrays and are vectorized over elements (numpy einsum).
+All functions take plain arrays and are vectorized over elements (numpy einsum). The
+shape functions, quadrature rules, Jacobians, Lame parameters and sparsity pattern are the
+element library's (:mod:`fembs_py.fe.elements`, :mod:`fembs_py.fe.assembly`), the same that
+build the stiffness and mass.
 
 Node order
 ----------
@@ -8,7 +11,7 @@ Linear tets (4 nodes): vertices 0..3. Quadratic tets (10 nodes): vertices 0..3,
 then the mid-edge nodes in the **meshio / VTK order**, which is also the local
 order of scikit-fem's ``ElementTetP2`` (checked in the tests)::
 
-    4: (0,1)  5: (1,2)  6: (0,2)  7: (0,3)  8: (1,3)  9: (2,3)
+    4: (0,1)  5: (1,2)  6: (2,0)  7: (0,3)  8: (1,3)  9: (2,3)
 
 gmsh's native ``.msh`` order swaps the last two (8: (2,3), 9: (1,3)); meshio
 permutes gmsh files into the order above when it reads them. Connectivity in gmsh
@@ -35,14 +38,15 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import MaterialError, MeshError
+from ..errors import MeshError
+from ..fe.assembly import node_pattern
+from ..fe.elements import GEOMETRIC_DEGREE, gradients, jacobian, lame_arrays, rule
+from ..mesh.model import TET10_EDGES
 
-#: Mid-edge node -> its two vertices, meshio/VTK/scikit-fem order (see module docstring).
-TET10_EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
-#: The same for gmsh's native order.
-TET10_EDGES_GMSH = ((0, 1), (1, 2), (0, 2), (0, 3), (2, 3), (1, 3))
 #: Permutation taking gmsh-ordered tet10 connectivity to the meshio order.
 GMSH_TO_MESHIO_TET10 = np.array([0, 1, 2, 3, 4, 5, 6, 7, 9, 8])
+#: Mid-edge node -> its two vertices in gmsh's native order (:data:`TET10_EDGES` permuted).
+TET10_EDGES_GMSH = tuple(TET10_EDGES[i - 4] for i in GMSH_TO_MESHIO_TET10[4:])
 
 
 def to_meshio_order(cells: np.ndarray, source: str = "gmsh") -> np.ndarray:
@@ -75,37 +79,6 @@ def check_tet10_order(points: np.ndarray, cells: np.ndarray) -> str:
         best[name] = float(np.median(dev / np.maximum(size, np.finfo(float).tiny)))
     order = min(best, key=best.get)
     return order if best[order] < 1e-6 else "unknown"
-
-
-def _quadrature(nnode: int) -> tuple[np.ndarray, np.ndarray]:
-    """Points (nqp, 3) in the reference tet and weights (sum 1/6).
-
-    tet10: degree 3 (5 points); the initial-stress integrand grad N . sigma . grad N
-    is cubic on straight tets (sigma linear). tet4: 1 point (everything constant).
-    """
-    if nnode == 4:
-        return np.array([[0.25, 0.25, 0.25]]), np.array([1.0 / 6.0])
-    a, b = 0.5, 1.0 / 6.0
-    x = np.array([[0.25, 0.25, 0.25], [a, b, b], [b, a, b], [b, b, a], [b, b, b]])
-    w = np.array([-4.0 / 5.0, 9.0 / 20.0, 9.0 / 20.0, 9.0 / 20.0, 9.0 / 20.0]) / 6.0
-    return x, w
-
-
-def shape_gradients_ref(nnode: int, xi: np.ndarray) -> np.ndarray:
-    """dN_a/dxi_k on the reference tet at points ``xi`` (nqp, 3) -> (nqp, nnode, 3)."""
-    xi = np.atleast_2d(np.asarray(xi, dtype=float))
-    nqp = len(xi)
-    lam = np.column_stack([1.0 - xi.sum(axis=1), xi])  # barycentric (nqp, 4)
-    dlam = np.array([[-1.0, -1.0, -1.0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])  # (4, 3)
-    if nnode == 4:
-        return np.broadcast_to(dlam, (nqp, 4, 3)).copy()
-    if nnode != 10:
-        raise MeshError(f"tetrahedra must have 4 or 10 nodes, got {nnode}")
-    out = np.empty((nqp, 10, 3))
-    out[:, :4, :] = (4.0 * lam[:, :, None] - 1.0) * dlam[None, :, :]
-    for k, (i, j) in enumerate(TET10_EDGES):
-        out[:, 4 + k, :] = 4.0 * (lam[:, i, None] * dlam[None, j] + lam[:, j, None] * dlam[None, i])
-    return out
 
 
 @dataclass(frozen=True)
@@ -147,10 +120,8 @@ def element_geometry(points: np.ndarray, cells: np.ndarray) -> ElementGeometry:
         raise MeshError(f"connectivity must be (ne, 4) or (ne, 10), got shape {cells.shape}")
     if cells.size and (cells.min() < 0 or cells.max() >= len(points)):
         raise MeshError("connectivity refers to a node outside the point list")
-    xi, w = _quadrature(cells.shape[1])
-    dref = shape_gradients_ref(cells.shape[1], xi)  # (nqp, nn, 3)
-    xe = points[cells]  # (ne, nn, 3)
-    jac = np.einsum("eai,qak->eqik", xe, dref)  # dx_i/dxi_k
+    _, dref, w = rule(cells.shape[1], GEOMETRIC_DEGREE[cells.shape[1]])
+    jac = jacobian(points[cells], dref)
     det = np.linalg.det(jac)
     # A consistently negative det J is a mirrored node order (scikit-fem's tensor meshes have
     # them): the integrals use |det J|. A sign change inside an element or a vanishing det J
@@ -165,22 +136,14 @@ def element_geometry(points: np.ndarray, cells: np.ndarray) -> ElementGeometry:
             f"{' ...' if bad.size > 10 else ''}): det J vanishes or changes sign"
         )
     det = np.abs(det)
-    jinv = np.linalg.inv(jac)  # dxi_k/dx_i
-    grad = np.einsum("qak,eqki->eqai", dref, jinv)
-    return ElementGeometry(cells, grad, det * w[None, :], len(points), _pattern(cells, len(points)))
+    grad = gradients(jac, dref)
+    pattern = node_pattern(cells, len(points))
+    slot = pattern.slots(cells).ravel()
+    return ElementGeometry(cells, grad, det * w[None, :], len(points),
+                           (pattern.indptr, pattern.indices, slot))
 
 
-def _lame(E, nu, ne: int) -> tuple[np.ndarray, np.ndarray]:
-    E = np.broadcast_to(np.asarray(E, dtype=float), (ne,))
-    nu = np.broadcast_to(np.asarray(nu, dtype=float), (ne,))
-    if np.any(E <= 0) or np.any((nu <= -1.0) | (nu >= 0.5)) or not np.all(np.isfinite(E)):
-        raise MaterialError("need E > 0 [Pa] and -1 < nu < 0.5 for every element")
-    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
-    mu = E / (2 * (1 + nu))
-    return lam, mu
-
-
-def stresses(geom: ElementGeometry, u: np.ndarray, E, nu) -> np.ndarray:
+def stresses(geom: ElementGeometry, u: np.ndarray, lam, mu) -> np.ndarray:
     """Cauchy stresses [Pa] at the quadrature points, (ne, nqp, 3, 3), body frame.
 
     Parameters
@@ -189,12 +152,12 @@ def stresses(geom: ElementGeometry, u: np.ndarray, E, nu) -> np.ndarray:
         From :func:`element_geometry`.
     u
         Nodal displacements [m], (n_nodes, 3) or flat (3 n_nodes,) interleaved.
-    E, nu
-        Young's modulus [Pa] and Poisson's ratio, scalars or per element (ne,).
+    lam, mu
+        Lame constants [Pa], scalars or per element (ne,) (as the FE model holds them).
     """
     u = np.asarray(u, dtype=float).reshape(geom.n_nodes, 3)
     ne = len(geom.cells)
-    lam, mu = _lame(E, nu, ne)
+    lam, mu = lame_arrays(lam, mu, ne)
     h = np.einsum("eai,eqak->eqik", u[geom.cells], geom.grad)  # du_i/dx_k
     eps = 0.5 * (h + np.swapaxes(h, -1, -2))
     tr = np.trace(eps, axis1=-2, axis2=-1)
@@ -215,15 +178,6 @@ def element_geometric_stiffness(geom: ElementGeometry, sigma: np.ndarray) -> np.
     return np.matmul(a, b)
 
 
-def _pattern(cells: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """CSR indptr, indices and each element entry's data slot of the node graph."""
-    keys = (cells[:, :, None] * n + cells[:, None, :]).ravel()
-    uniq, slot = np.unique(keys, return_inverse=True)
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(uniq // n, minlength=n), out=indptr[1:])
-    return indptr, (uniq % n).astype(np.int64), slot.ravel()
-
-
 def assemble_scalar(geom: ElementGeometry, s_e: np.ndarray) -> sp.csr_matrix:
     """Assemble element scalar matrices (ne, nnode, nnode) into a sparse (n_nodes, n_nodes)."""
     indptr, indices, slot = geom.pattern
@@ -232,9 +186,10 @@ def assemble_scalar(geom: ElementGeometry, s_e: np.ndarray) -> sp.csr_matrix:
     return sp.csr_matrix((data, indices, indptr), shape=(n, n))
 
 
-def geometric_stiffness_scalar(geom: ElementGeometry, u: np.ndarray, E, nu) -> sp.csr_matrix:
-    """Scalar geometric stiffness s (n_nodes x n_nodes) [N/m] of displacement field ``u``."""
-    return assemble_scalar(geom, element_geometric_stiffness(geom, stresses(geom, u, E, nu)))
+def geometric_stiffness_scalar(geom: ElementGeometry, u: np.ndarray, lam, mu) -> sp.csr_matrix:
+    """Scalar geometric stiffness s (n_nodes x n_nodes) [N/m] of displacement field ``u``
+    (Lame constants ``lam``, ``mu`` [Pa], scalars or per element)."""
+    return assemble_scalar(geom, element_geometric_stiffness(geom, stresses(geom, u, lam, mu)))
 
 
 def expand_vector(s: sp.spmatrix) -> sp.csr_matrix:

@@ -167,7 +167,7 @@ def compute_load_cases(
     phi = model.to_solid(modes)
     cases, peak = [], []
     for col, (name, kind, node, comp) in enumerate(meta):
-        sig = stresses(geom, u[:, col], model.E, model.nu)
+        sig = stresses(geom, u[:, col], model.lam, model.mu)
         s = assemble_scalar(geom, element_geometric_stiffness(geom, sig))
         cases.append(LoadCase(name, kind, project_scalar(s, phi), node, comp))
         peak.append(_von_mises(sig))
@@ -178,6 +178,6 @@ def compute_load_cases(
 def full_geometric_stiffness(model: StructureModel, u: np.ndarray):
     """Geometric stiffness (n, n) [N/m] in the model space for a displacement field u (n,)."""
     geom = element_geometry(model.points, model.cells)
-    s = geometric_stiffness_scalar(geom, model.to_solid(u), model.E, model.nu)
+    s = geometric_stiffness_scalar(geom, model.to_solid(u), model.lam, model.mu)
     kv = expand_vector(s)
     return kv if model.T is None else (model.T.T @ kv @ model.T).tocsr()

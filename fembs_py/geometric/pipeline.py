@@ -23,11 +23,9 @@ from .structure import Condensation, StaticSolver, StructureModel
 def structure_from_reduction(red) -> StructureModel:
     """The :class:`StructureModel` of a ``fembs_py.reduction.reduce.Reduction``."""
     fe, cpl = red.fe, red.coupling
-    lam, mu = np.asarray(fe.lam, float), np.asarray(fe.mu, float)
-    E = mu * (3 * lam + 2 * mu) / (lam + mu)
-    nu = lam / (2 * (lam + mu))
     return StructureModel(
-        K=red.K_bar, M=red.M_bar, points=fe.mesh.points, cells=fe.mesh.tets, E=E, nu=nu,
+        K=red.K_bar, M=red.M_bar, points=fe.mesh.points, cells=fe.mesh.tets,
+        lam=np.asarray(fe.lam, float), mu=np.asarray(fe.mu, float),
         interfaces={i.name: cpl.master_bar(i.name) for i in cpl.interfaces},
         master_points={i.name: np.asarray(i.position, float) for i in cpl.interfaces},
         T=cpl.T[: cpl.n_solid].tocsr(), M_solid=fe.M, origin=np.asarray(red.frame_origin, float),
@@ -44,10 +42,9 @@ def structure_from_fe(fe, *, frame: str = "free", coupling: str = "rbe2") -> Str
     if frame != "free" and frame not in names:
         raise ReductionError(f"unknown frame {frame!r}: expected 'free' or one of the interfaces {names}")
     origin = np.zeros(3) if frame == "free" else cpl.interfaces[cpl.index(frame)].position
-    lam, mu = np.asarray(fe.lam, float), np.asarray(fe.mu, float)
     return StructureModel(
         K=cpl.project(fe.K), M=cpl.project(fe.M), points=fe.mesh.points, cells=fe.mesh.tets,
-        E=mu * (3 * lam + 2 * mu) / (lam + mu), nu=lam / (2 * (lam + mu)),
+        lam=np.asarray(fe.lam, float), mu=np.asarray(fe.mu, float),
         interfaces={i.name: cpl.master_bar(i.name) for i in cpl.interfaces},
         master_points={i.name: np.asarray(i.position, float) for i in cpl.interfaces},
         T=cpl.T[: cpl.n_solid].tocsr(), M_solid=fe.M, origin=np.asarray(origin, float),

@@ -40,8 +40,8 @@ class StructureModel:
         Solid node positions [m], (nn, 3), body frame.
     cells
         Tet4 or tet10 connectivity (ne, 4|10), meshio order (see :mod:`.kernel`).
-    E, nu
-        Young's modulus [Pa] and Poisson's ratio, scalars or per element.
+    lam, mu
+        Lame constants [Pa], scalars or per element (as the FE model holds them).
     interfaces
         Interface name -> the 6 model-space DOF indices of its master [ux uy uz rx ry rz].
     master_points
@@ -59,8 +59,8 @@ class StructureModel:
     M: sp.spmatrix
     points: np.ndarray
     cells: np.ndarray
-    E: float | np.ndarray
-    nu: float | np.ndarray
+    lam: float | np.ndarray
+    mu: float | np.ndarray
     interfaces: Mapping[str, np.ndarray] = field(default_factory=dict)
     master_points: Mapping[str, np.ndarray] = field(default_factory=dict)
     T: sp.spmatrix | None = None

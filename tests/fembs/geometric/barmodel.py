@@ -63,8 +63,13 @@ def rbe2_model(points, cells, K, M, patches, *, E=STEEL["E"], nu=STEEL["nu"]):
                         cols.append(base + j)
                         vals.append(blk[i, j])
     T = sp.csr_matrix((vals, (rows, cols)), shape=(3 * nn, n))
-    return StructureModel((T.T @ K @ T).tocsr(), (T.T @ M @ T).tocsr(), points, cells, E, nu,
+    return StructureModel((T.T @ K @ T).tocsr(), (T.T @ M @ T).tocsr(), points, cells, *lame(E, nu),
                           interfaces, masters, T, M)
+
+
+def lame(E: float, nu: float) -> tuple[float, float]:
+    """Lame constants (lambda, mu) [Pa] of Young's modulus E [Pa] and Poisson's ratio nu."""
+    return E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
 
 
 def bar_with_ends(L, b, h, nx, ny, nz, *, order=2, **mat):

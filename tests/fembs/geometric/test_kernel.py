@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from barmodel import STEEL, bar_with_ends, skfem_bar
+from barmodel import STEEL, bar_with_ends, lame, skfem_bar
 from fembs_py.errors import MaterialError, MeshError
 from fembs_py.geometric.kernel import (GMSH_TO_MESHIO_TET10, assemble_scalar, check_tet10_order, element_geometric_stiffness,
                                        element_geometry, expand_vector, geometric_stiffness_scalar,
@@ -37,9 +37,9 @@ def test_homogeneous_strain_gives_hooke_stress(order):
     points, cells, _, _ = skfem_bar(0.2, 0.05, 0.04, 2, 1, 1, order=order)
     h = RNG.normal(size=(3, 3)) * 1e-4
     geom = element_geometry(points, cells)
-    sig = stresses(geom, points @ h.T, STEEL["E"], STEEL["nu"])
     E, nu = STEEL["E"], STEEL["nu"]
     lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
+    sig = stresses(geom, points @ h.T, lam, mu)
     eps = 0.5 * (h + h.T)
     expect = lam * np.trace(eps) * np.eye(3) + 2 * mu * eps
     assert np.allclose(sig, expect, rtol=1e-10, atol=1e-10 * np.abs(expect).max())
@@ -66,7 +66,7 @@ def test_projection_matches_kron(p2_bar):
     points, cells, _, _ = p2_bar
     geom = element_geometry(points, cells)
     u = RNG.normal(size=points.shape) * 1e-5
-    s = geometric_stiffness_scalar(geom, u, STEEL["E"], STEEL["nu"])
+    s = geometric_stiffness_scalar(geom, u, *lame(STEEL["E"], STEEL["nu"]))
     phi = RNG.normal(size=(3 * len(points), 4))
     assert np.allclose(project_scalar(s, phi), phi.T @ (expand_vector(s) @ phi), rtol=1e-10, atol=1e-6)
 
@@ -83,7 +83,9 @@ def test_kernel_errors(p2_bar):
         element_geometry(points[:5], cells)
     geom = element_geometry(points, cells)
     with pytest.raises(MaterialError, match="nu < 0.5"):
-        stresses(geom, np.zeros(points.shape), 1e9, 0.5)
+        stresses(geom, np.zeros(points.shape), np.inf, 1e9)  # nu = 0.5: lam is infinite
+    with pytest.raises(MaterialError, match="mu > 0"):
+        stresses(geom, np.zeros(points.shape), 1e9, -1.0)
 
 
 def test_centrifugal_coefficients_rebuild_omega_tilde_squared():
