@@ -23,7 +23,7 @@ def run(args) -> int:
     from fembs_py.fe.materials import parse_material
     from fembs_py.mesh.examples import EXAMPLES
     from fembs_py.mesh.read import read_mesh
-    from fembs_py.sid.io import check_output_path
+    from fembs_py.files import check_output_path
 
     out = Path(args.output or f"{args.name}.msh")
     if out.suffix.lower() != ".msh":

@@ -94,7 +94,7 @@ def _model_inputs(results: Path, model: str | None) -> dict:
 def check_outputs(args: argparse.Namespace) -> None:
     """Every file or directory ``animate`` would write obeys the output rule: none is an
     input of the command (the results, the model, its SID and mesh files), none replaces
-    a file or directory of another kind (``fembs_py.sid.io.check_output_path``)."""
+    a file or directory of another kind (``fembs_py.files.check_output_path``)."""
     from flexsim.animation.animate import default_output, preview_path
     from flexsim.results import PNG_SIGNATURE, check_output_path
 

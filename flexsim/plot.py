@@ -112,7 +112,7 @@ def plot_signals(results: Results | str | os.PathLike, output: str | os.PathLike
         title += f"  ({status}: {results.stats.message})" if results.stats.message else f"  ({status})"
     fig.suptitle(title, fontsize=9)
 
-    from fembs_py.sid.io import atomic_output
+    from fembs_py.files import atomic_output
 
     with atomic_output(output) as tmp:
         fig.savefig(tmp, dpi=dpi, format="png")

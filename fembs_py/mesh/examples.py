@@ -48,7 +48,7 @@ def _finish(gmsh, path: Path, size: float, order: int, msh_version: float, seed:
     gmsh.model.mesh.generate(3)
     if order == 2:
         gmsh.model.mesh.setOrder(2)
-    from ..sid.io import atomic_output
+    from ..files import atomic_output
 
     path.parent.mkdir(parents=True, exist_ok=True)
     # gmsh picks the format from the name, so the temporary one must end in .msh

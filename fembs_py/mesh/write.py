@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError
-from ..sid.io import atomic_output
+from ..files import atomic_output
 from .model import SolidMesh
 
 

@@ -93,7 +93,8 @@ def run_reduce(mesh_path: str | Path, *, material: str | None = None, order: int
         return out
 
     if output is not None:  # fail before the work, not at the final write
-        from ..sid.io import check_output_path, format_of
+        from ..files import check_output_path
+        from ..sid.io import format_of
 
         format_of(output)
         check_output_path(output)

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SIDFormatError, SIDValueError
-from .io import atomic_output
+from ..files import atomic_output
 from .model import BODY_TERMS, NODE_TERMS, SID, LoadCase, Node, SurfaceMesh, Taylor
 
 FORMAT_NAME = "SID"

@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SIDFormatError, SIDValueError
-from .io import GR_LAYOUTS, atomic_output
+from ..files import atomic_output
+from .io import GR_LAYOUTS
 from .layout import LayoutChoice, check_layout_option, mode_to_axis_columns, resolve_layouts
 from .model import (BODY_TERMS, SID, STRUCTURE_SYMMETRIC, STRUCTURE_UNIT, STRUCTURE_ZERO, Node,
                     Taylor)

@@ -7,7 +7,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from fembs_py.sid.io import atomic_output
+from fembs_py.files import atomic_output
 
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:

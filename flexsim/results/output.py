@@ -71,7 +71,7 @@ def check_output_path(path: str | os.PathLike, what: str, **rule) -> Path:
     Checked before any work so that a run or a plot does not fail at its very end (a
     directory given as the file, a directory that does not exist or is read-only) and
     never overwrites one of its inputs. ``rule`` is passed on to the one output-path
-    check of both tools, :func:`fembs_py.sid.io.check_output_path` (``inputs``,
+    check of both tools, :func:`fembs_py.files.check_output_path` (``inputs``,
     ``suffixes``, ``signature``, ``existing``, ``directory``, ``make_parents``).
 
     Parameters
@@ -81,7 +81,7 @@ def check_output_path(path: str | os.PathLike, what: str, **rule) -> Path:
     what
         What the file is, for the message (e.g. ``"results file (.h5)"``).
     """
-    from fembs_py.sid.io import check_output_path as check_writable  # the one check for both tools
+    from fembs_py.files import check_output_path as check_writable  # the one check for both tools
 
     try:
         return check_writable(path, what, **rule)

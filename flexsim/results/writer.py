@@ -92,7 +92,7 @@ class ResultsWriter:
         check_results_output(self.path, inputs)
         self._own_lock = lock is None
         self.lock = OutputLock(self.path).acquire() if lock is None else lock
-        from fembs_py.sid.io import temp_path_beside
+        from fembs_py.files import temp_path_beside
 
         try:
             self.part = temp_path_beside(self.path, ".part", prefix=f"{self.path.name}.")
@@ -319,7 +319,7 @@ class ResultsWriter:
             finally:
                 self._closed = True
                 self._file.close()
-            from fembs_py.sid.io import publish
+            from fembs_py.files import publish
 
             try:
                 publish(self.part, self.path)

@@ -32,7 +32,7 @@ def machine_info() -> str:
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` to ``path`` via a temporary name in the same directory."""
-    from fembs_py.sid.io import atomic_output
+    from fembs_py.files import atomic_output
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -43,7 +43,7 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
 
 def save_figure(fig, path: str | os.PathLike) -> Path:
     """Save a matplotlib figure as PNG via a temporary name."""
-    from fembs_py.sid.io import atomic_output
+    from fembs_py.files import atomic_output
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

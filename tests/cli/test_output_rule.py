@@ -2,7 +2,7 @@
 
 An output that is one of the command's inputs, that has the wrong suffix, or that exists
 and is a file (or directory) of another kind is refused with one line naming it, before
-any work, and nothing on disk changes. The rule is ``fembs_py.sid.io.check_output_path``;
+any work, and nothing on disk changes. The rule is ``fembs_py.files.check_output_path``;
 these tests go through the command lines.
 """
 
@@ -16,7 +16,7 @@ import pytest
 
 from cli.fembs import main as fembs
 from cli.flexsim import main as flexsim
-from fembs_py.sid.io import UnsafeOutputError, check_output_path
+from fembs_py.files import UnsafeOutputError, check_output_path
 
 REPO = Path(__file__).resolve().parents[2]
 RIGID = REPO / "examples" / "slider_crank" / "model_rigid.toml"
