@@ -218,7 +218,7 @@ def run(args) -> int:
 
 def _band(args) -> int:
     import flexsim
-    from flexsim.studies.bands import SAFETY_FACTOR, auto_mode_band, select_modes_in_band
+    from flexsim.bands import SAFETY_FACTOR, auto_mode_band, select_modes_in_band
     from flexsim.studies.modes import mode_candidates
 
     spec = flexsim.load(args.model).spec

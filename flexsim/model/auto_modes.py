@@ -1,6 +1,6 @@
 """``modes = "auto"``: the modes of a flexible body chosen from the scene's excitation band.
 
-The band comes from :func:`flexsim.studies.bands.auto_mode_band` (drive speeds, load
+The band comes from :func:`flexsim.bands.auto_mode_band` (drive speeds, load
 frequencies and the significant harmonics of ``joint_force`` functions at their argument's
 speed, times ``[simulation].auto_modes_safety``); see docs/model-format.md and
 docs/study-modes.md.
@@ -70,11 +70,11 @@ def beam_family_frequencies(beam, count: int) -> dict[str, np.ndarray]:
 def apply_auto_modes(body, sec: Section, sim: SimulationSpec, joints, forces):
     """The body with ``modes = "auto"`` resolved: the modes in the excitation band.
 
-    The band is ``flexsim.studies.bands.auto_mode_band`` of the parsed joints and forces with
+    The band is ``flexsim.bands.auto_mode_band`` of the parsed joints and forces with
     ``[simulation].auto_modes_safety``; the modes are chosen by ``select_modes_in_band``
     (at least one). The choice and its reason are logged (INFO) and kept in ``modes_reason``.
     """
-    from flexsim.studies.bands import auto_mode_band, select_modes_in_band
+    from flexsim.bands import auto_mode_band, select_modes_in_band
 
     from .loader import _parse_beam  # the loader imports this module
 

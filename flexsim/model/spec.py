@@ -86,7 +86,7 @@ class SimulationSpec:
     auto_modes_safety
         Safety factor [-] >= 1 of the band of ``modes = "auto"``: modes up to this
         factor times the highest excitation frequency are kept
-        (``flexsim.studies.bands.auto_mode_band``).
+        (``flexsim.bands.auto_mode_band``).
     options
         Integrator options from ``[simulation.options]`` (validated against the chosen
         integrator's ``OPTIONS``, e.g. ``rho_inf``, ``stabilization``); empty = defaults.

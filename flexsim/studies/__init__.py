@@ -4,7 +4,8 @@
 ``runner(model, RunSettings) -> RunOutcome`` (default: the real simulator,
 :func:`~flexsim.studies.runs.simulator_runner`), so each study's logic can run
 on a stand-in. Charts and tables: ``write_precision``, ``write_stability``,
-``write_modes``. ``auto_mode_band(model)`` is the rule behind ``modes = "auto"``.
+``write_modes``. ``auto_mode_band(model)`` is the rule behind ``modes = "auto"`` (in
+:mod:`flexsim.bands`, below both the model loader and the studies).
 Submodules are imported on use (matplotlib only when a chart is drawn).
 """
 
@@ -17,7 +18,7 @@ _LAZY = {
     "stability_study": "stability", "write_stability": "stability", "StabilityMap": "stability",
     "classify": "stability",
     "modes_study": "modes", "write_modes": "modes", "ModesStudy": "modes",
-    "auto_mode_band": "bands", "select_modes_in_band": "bands",
+    "auto_mode_band": "flexsim.bands", "select_modes_in_band": "flexsim.bands",
 }
 
 __all__ = sorted(_LAZY)
@@ -27,5 +28,6 @@ def __getattr__(name):
     if name in _LAZY:
         import importlib
 
-        return getattr(importlib.import_module(f"flexsim.studies.{_LAZY[name]}"), name)
+        module = _LAZY[name]  # a submodule, or a whole dotted name (the band rule lives below)
+        return getattr(importlib.import_module(module if "." in module else f"flexsim.studies.{module}"), name)
     raise AttributeError(f"module 'flexsim.studies' has no attribute {name!r}")

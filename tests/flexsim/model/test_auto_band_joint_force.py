@@ -1,6 +1,6 @@
 """``modes = "auto"`` sees a ``joint_force``: its significant harmonics at its argument's speed.
 
-The rule (flexsim/studies/bands.py, docs/study-modes.md): a joint_force ``F(x mod P)`` excites
+The rule (flexsim/bands.py, docs/study-modes.md): a joint_force ``F(x mod P)`` excites
 ``K v / P`` [Hz], ``v`` the argument's speed, ``K`` the smallest harmonic number whose harmonics
 ``1..K`` carry ``ENERGY_FRACTION`` = 99 % of the variance of ``F`` over one period.
 """
@@ -21,7 +21,7 @@ from test_modes_auto import known_sid_file
 from flexsim.errors import FlexsimError
 from flexsim.functions import ConstantSpeed, Harmonic, SmoothStart
 from flexsim.model import load_model
-from flexsim.studies.bands import (ENERGY_FRACTION, HARMONIC_SAMPLES, SAFETY_FACTOR, auto_mode_band,
+from flexsim.bands import (ENERGY_FRACTION, HARMONIC_SAMPLES, SAFETY_FACTOR, auto_mode_band,
                                    excitation_frequencies, significant_harmonics)
 
 ENGINE = Path(__file__).resolve().parents[3] / "examples" / "engine" / "model.toml"

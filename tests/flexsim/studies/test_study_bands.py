@@ -9,7 +9,7 @@ import pytest
 
 from flexsim.errors import FlexsimError
 from flexsim.functions import ConstantSpeed, Harmonic, Ramp, SmoothStart
-from flexsim.studies.bands import SAFETY_FACTOR, auto_mode_band, excitation_frequencies, select_modes_in_band
+from flexsim.bands import SAFETY_FACTOR, auto_mode_band, excitation_frequencies, select_modes_in_band
 
 
 def scene(joints=(), forces=(), t_end=10.0):

@@ -42,7 +42,7 @@ import numpy as np
 from flexsim.errors import FlexsimError
 from flexsim.joint_types import JOINT_TYPES
 
-log = logging.getLogger("flexsim.studies.bands")
+log = logging.getLogger("flexsim.bands")
 
 SAFETY_FACTOR = 3.0
 #: Samples per run for the RMS frequency of a time function.
