@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 from dataclasses import replace
 from types import SimpleNamespace
+from typing import Callable
 
 import numpy as np
 
@@ -67,16 +68,17 @@ def beam_family_frequencies(beam, count: int) -> dict[str, np.ndarray]:
     return out
 
 
-def apply_auto_modes(body, sec: Section, sim: SimulationSpec, joints, forces):
+def apply_auto_modes(body, sec: Section, sim: SimulationSpec, joints, forces, *,
+                     parse_beam: Callable[[Section, dict, SimulationSpec], object]):
     """The body with ``modes = "auto"`` resolved: the modes in the excitation band.
 
     The band is ``flexsim.bands.auto_mode_band`` of the parsed joints and forces with
     ``[simulation].auto_modes_safety``; the modes are chosen by ``select_modes_in_band``
     (at least one). The choice and its reason are logged (INFO) and kept in ``modes_reason``.
+    A beam is parsed again with the chosen ordinals by ``parse_beam(sec, data, sim)`` (the
+    loader's, handed down so that this module needs nothing of the loader).
     """
     from flexsim.bands import auto_mode_band, select_modes_in_band
-
-    from .loader import _parse_beam  # the loader imports this module
 
     scene = SimpleNamespace(joints=joints, forces=forces, simulation=sim)
     # a joint_force whose argument speed is unknown is left out with a WARNING naming this key
@@ -110,7 +112,7 @@ def apply_auto_modes(body, sec: Section, sim: SimulationSpec, joints, forces):
             log.warning("%s [%s]: the band %.4g Hz holds more than %d %s modes; only the first %d are kept",
                         sec.path, sec.dotted("modes"), f_max, AUTO_BEAM_MAX_ORDINAL, "/".join(full),
                         AUTO_BEAM_MAX_ORDINAL)
-        beam = _parse_beam(sec, {**sec.data, "modes": table}, sim)
+        beam = parse_beam(sec, {**sec.data, "modes": table}, sim)
         body = replace(body, beam=beam)
     reason = f"{band_why}; {why}"
     log.info("%s [%s]: modes = \"auto\": %s", sec.path, sec.dotted("modes"), reason)

@@ -129,7 +129,8 @@ def load_data(data: dict, path: Path, text: str) -> ModelSpec:
     body_secs = root.table("bodies")
     for name in bodies:
         if body_secs.table(name).raw("modes", None) == "auto":
-            bodies[name] = apply_auto_modes(bodies[name], body_secs.table(name), sim, joints, forces)
+            bodies[name] = apply_auto_modes(bodies[name], body_secs.table(name), sim, joints, forces,
+                                            parse_beam=_parse_beam)
     outputs = root.table("outputs", {})
     outputs.check_keys(("signals", "plot"))
     signals = parse_signals(outputs, bodies, joints, forces)
