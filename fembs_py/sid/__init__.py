@@ -20,7 +20,7 @@ _LAZY = {
     "BODY_TERMS": ".model", "NODE_TERMS": ".model", "SID": ".model", "LoadCase": ".model",
     "Node": ".model", "SurfaceMesh": ".model", "Taylor": ".model", "j6_to_matrix": ".model",
     "matrix_to_j6": ".model", "omega6": ".model", "skew": ".model",
-    "select_modes": ".select",
+    "select_modes": ".model",
 }
 
 __all__ = [
