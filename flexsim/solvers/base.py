@@ -11,6 +11,7 @@ the time and the reason; the caller (``flexsim.simulate``) turns it into a statu
 from __future__ import annotations
 
 import abc
+import importlib
 import math
 import time
 from dataclasses import dataclass, field
@@ -20,6 +21,17 @@ import numpy as np
 from flexsim.errors import FlexsimError, SimulationError
 
 REGISTRY: dict[str, type["Integrator"]] = {}
+#: The modules that define the integrators (each registers its classes with :func:`register`
+#: when imported); read on the first look-up, so that a new integrator module is one entry here
+#: and this module imports none of them.
+INTEGRATOR_MODULES = ("flexsim.solvers.genalpha", "flexsim.solvers.index1")
+
+
+def _registry() -> dict[str, type["Integrator"]]:
+    """:data:`REGISTRY`, with every module of :data:`INTEGRATOR_MODULES` imported."""
+    for module in INTEGRATOR_MODULES:
+        importlib.import_module(module)  # cached after the first time
+    return REGISTRY
 
 
 def register(name: str):
@@ -35,10 +47,9 @@ def register(name: str):
 
 def get_integrator(name: str) -> type["Integrator"]:
     """The integrator class registered as ``name``."""
-    from . import genalpha, index1  # noqa: F401  (registration side effect)
-
+    registry = _registry()
     try:
-        return REGISTRY[name]
+        return registry[name]
     except KeyError:
         raise FlexsimError(f"unknown integrator {name!r}; available: {', '.join(sorted(REGISTRY))}") from None
 
@@ -76,9 +87,8 @@ def check_options(name: str, options) -> dict:
 
 
 def available() -> list[str]:
-    from . import genalpha, index1  # noqa: F401
-
-    return sorted(REGISTRY)
+    """Names of the registered integrators, sorted."""
+    return sorted(_registry())
 
 
 @dataclass(frozen=True)
