@@ -53,4 +53,4 @@ def test_install_is_idempotent(fresh_listener, caplog):
 
 
 # The cold/warm subprocess pair (the line once on an empty cache, never on a warm one, and
-# identical results) is tests/flexsim/mechanics/test_cold_cache.py: one slow test, not two.
+# identical results) is tests/flexsim/mbs/test_cold_cache.py: one slow test, not two.
