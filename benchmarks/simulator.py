@@ -24,6 +24,7 @@ import io
 import os
 import platform
 import pstats
+import sys
 import time
 from pathlib import Path
 
@@ -31,8 +32,11 @@ import numpy as np
 
 from flexsim.functions import ConstantSpeed
 from flexsim.mbs import Joint, ModalBody, RigidBody, System
-from flexsim.mbs.lumped import lumped_beam_sid
 from flexsim.simulate import Settings, simulate
+
+# the lumped-mass beam SID is a test fixture (tests/flexsim/mbs/lumped.py), not product code
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "flexsim" / "mbs"))
+from lumped import lumped_beam_sid  # noqa: E402
 
 
 def flexible_pendulum():

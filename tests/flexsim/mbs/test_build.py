@@ -10,7 +10,7 @@ import pytest
 from fembs_py.sid.io import write_sid
 from flexsim.build import build_system
 from flexsim.mbs import BumpStop, Friction, JointSpringDamper, Load, ModalBody, RigidBody, SpringDamper
-from flexsim.mbs.lumped import lumped_beam_sid
+from lumped import lumped_beam_sid
 from flexsim.model import load_model
 from flexsim.simulate import simulate
 

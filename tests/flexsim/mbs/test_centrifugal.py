@@ -8,7 +8,7 @@ from mech_helpers import run
 
 from flexsim.functions import ConstantSpeed
 from flexsim.mbs import Joint, ModalBody, System
-from flexsim.mbs.lumped import lumped_beam_sid
+from lumped import lumped_beam_sid
 
 
 def _frequency(t, x):

@@ -8,7 +8,7 @@ import pytest
 
 from flexsim.functions import ConstantSpeed
 from flexsim.mbs import Joint, ModalBody, RigidBody, System
-from flexsim.mbs.lumped import lumped_beam_sid
+from lumped import lumped_beam_sid
 from flexsim.mbs.rotation import axis_angle
 from flexsim.solvers.dense import hermite_state, hermite_state_numpy
 

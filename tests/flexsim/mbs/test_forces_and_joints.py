@@ -10,7 +10,7 @@ from flexsim.errors import FlexsimError
 from flexsim.functions import Constant, Harmonic
 from flexsim.mbs import (BumpStop, Friction, Joint, JointForce, JointSpringDamper, Load, RigidBody,
                          SpringDamper, System)
-from flexsim.mbs.lumped import lumped_beam_sid
+from lumped import lumped_beam_sid
 
 
 def _slider(mass=1.0, gravity=(0, 0, 0), velocity=None):

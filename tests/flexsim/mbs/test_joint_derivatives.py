@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from flexsim.mbs import Joint, ModalBody, RigidBody, System
-from flexsim.mbs.lumped import lumped_beam_sid
+from lumped import lumped_beam_sid
 from flexsim.mbs.rotation import axis_angle
 
 TYPES = ["revolute", "prismatic", "cylindrical", "universal", "spherical", "fixed"]

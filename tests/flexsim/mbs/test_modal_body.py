@@ -12,7 +12,7 @@ from fembs_py.sid.model import Taylor
 from flexsim.errors import FlexsimError
 from flexsim.functions import Constant
 from flexsim.mbs import Load, ModalBody, System
-from flexsim.mbs.lumped import lumped_beam_sid
+from lumped import lumped_beam_sid
 
 K, MP, MB = 800.0, 2.0, 3.0
 

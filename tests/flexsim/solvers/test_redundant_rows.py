@@ -14,7 +14,7 @@ from mech_helpers import G, run
 from flexsim.errors import SimulationError
 from flexsim.functions import Constant, ConstantSpeed, Ramp
 from flexsim.mbs import Joint, ModalBody, RigidBody, System
-from flexsim.mbs.lumped import lumped_beam_sid
+from lumped import lumped_beam_sid
 from flexsim.simulate import initial_state
 
 X, Z = [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]

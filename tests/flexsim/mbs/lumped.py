@@ -1,4 +1,5 @@
-"""SID of a lumped-mass cantilever beam: a reference body for tests and benchmarks.
+"""SID of a lumped-mass cantilever beam: a reference body for tests and benchmarks (a test
+fixture, kept out of the product; benchmarks/simulator.py imports it from here).
 
 The beam lies on the body x axis from 0 to ``length``, clamped at x = 0 (the body
 frame is the clamped end). Point masses sit at the N + 1 equally spaced nodes
