@@ -40,6 +40,45 @@ def pendulum_energy(rec, length=1.0, mass=1.0, inertia=1e-6):
     return 0.5 * om ** 2 * (mass * length ** 2 + inertia) + mass * G * length * np.sin(th)
 
 
+def rail_slider(mass=1.0, gravity=(0.0, 0.0, 0.0), **joint):
+    """A mass ``m`` [kg] on the prismatic joint ``rail`` along world x (``joint``: its
+    initial ``position``/``velocity``, ``drive``)."""
+    s = System(gravity=gravity)
+    s.add_body(RigidBody("m", mass, [1e-3] * 3))
+    s.add_joint(Joint("rail", "prismatic", "world", "origin", "m", "origin", axis=[1, 0, 0], **joint))
+    return s
+
+
+def slider_crank(n_modes: int, *, drive=None, position=None, slider_guess=1.2):
+    """Planar slider crank of spatial joints (x-y plane, 3 revolutes + 1 prismatic, 3 rows more
+    than needed): crank 0.2 m, conrod 1 m, slider guessed at x = ``slider_guess``.
+
+    ``n_modes = 0``: a rigid conrod; else a lumped cantilever clamped at its root on the crank
+    pin, its tip on the slider pin, width 0.01 (y) < height 0.03 (z): the first mode bends in
+    the plane, the second one out of it. ``drive``/``position``: of the crank joint.
+    """
+    from lumped import lumped_beam_sid
+
+    z = [0.0, 0.0, 1.0]
+    s = System(gravity=[0.0, -G, 0.0])
+    s.add_body(RigidBody("crank", 1.0, [1e-3, 1e-3, 1e-3], com=[0.1, 0, 0],
+                         frames={"pin": [0.2, 0.0, 0.0]}))
+    if n_modes:
+        sid = lumped_beam_sid(length=1.0, n_elements=6, width=0.01, height=0.03, n_modes=n_modes,
+                              hub_inertia=[1e-4] * 3)
+        s.add_body(ModalBody("rod", sid, position=[0.2, 0.0, 0.0]))
+    else:
+        s.add_body(RigidBody("rod", 1.0, [1e-4, 0.08, 0.08], com=[0.5, 0, 0],
+                             position=[0.2, 0.0, 0.0], frames={"tip": [1.0, 0.0, 0.0]}))
+    s.add_body(RigidBody("slider", 0.5, [1e-3, 1e-3, 1e-3], position=[slider_guess, 0.0, 0.0]))
+    s.add_joint(Joint("crank", "revolute", "world", "origin", "crank", "origin", axis=z,
+                      position=position, drive=drive))
+    s.add_joint(Joint("pin1", "revolute", "crank", "pin", "rod", "root" if n_modes else "origin", axis=z))
+    s.add_joint(Joint("guide", "prismatic", "world", "origin", "slider", "origin", axis=[1, 0, 0]))
+    s.add_joint(Joint("pin2", "revolute", "rod", "tip", "slider", "origin", axis=z))
+    return s
+
+
 def run(system, **kw):
     """Simulate and return (stats, list of (t, record))."""
     rec = []

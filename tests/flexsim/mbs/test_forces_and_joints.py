@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from mech_helpers import G, fixed_modal, run
+from mech_helpers import G, fixed_modal, rail_slider, run
 
 from flexsim.errors import FlexsimError
 from flexsim.functions import Constant, Harmonic
@@ -14,11 +14,7 @@ from lumped import lumped_beam_sid
 
 
 def _slider(mass=1.0, gravity=(0, 0, 0), velocity=None):
-    s = System(gravity=gravity)
-    s.add_body(RigidBody("m", mass, [1e-3] * 3))
-    s.add_joint(Joint("rail", "prismatic", "world", "origin", "m", "origin", axis=[1, 0, 0],
-                      velocity=velocity))
-    return s
+    return rail_slider(mass, gravity, velocity=velocity)
 
 
 def test_spring_damper_oscillator_and_static_length():

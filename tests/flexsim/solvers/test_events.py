@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from mech_helpers import G, run
+from mech_helpers import G, rail_slider, run
 
 from flexsim.errors import FlexsimError
-from flexsim.mbs import BumpStop, Joint, RigidBody, SpringDamper, System
+from flexsim.mbs import BumpStop, SpringDamper
 from flexsim.simulate import initial_state
 from flexsim.solvers import check_options
 
@@ -26,10 +26,7 @@ T_END = 0.2                                # s: onset at 50 ms, release at 81.4 
 
 
 def _slider(gravity=(0.0, 0.0, 0.0), **joint):
-    s = System(gravity=gravity)
-    s.add_body(RigidBody("m", M, [1e-3] * 3))
-    s.add_joint(Joint("rail", "prismatic", "world", "origin", "m", "origin", axis=[1, 0, 0], **joint))
-    return s
+    return rail_slider(M, gravity, **joint)
 
 
 def _impact(events: bool):

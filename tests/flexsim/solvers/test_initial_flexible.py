@@ -8,32 +8,14 @@ import logging
 import numpy as np
 import pytest
 
-from flexsim.mbs import Joint, ModalBody, RigidBody, System
-from lumped import lumped_beam_sid
+from mech_helpers import slider_crank
+
 from flexsim.simulate import initial_state
 
 
-def _slider_crank(n_modes: int, position=None, slider_guess=1.23) -> System:
-    """Planar slider crank (x-y plane): rigid crank 0.2 m, flexible conrod 1 m (a lumped
-    cantilever clamped at its root on the crank pin, the tip on the slider pin).
-
-    width 0.01 (y) < height 0.03 (z): the first mode bends in the plane, the second one
-    out of it.
-    """
-    s = System(gravity=[0.0, -9.81, 0.0])
-    s.add_body(RigidBody("crank", 1.0, [1e-3, 1e-3, 1e-3], com=[0.1, 0, 0],
-                         frames={"pin": [0.2, 0.0, 0.0]}))
-    sid = lumped_beam_sid(length=1.0, n_elements=6, width=0.01, height=0.03, n_modes=n_modes,
-                          hub_inertia=[1e-4] * 3)
-    s.add_body(ModalBody("rod", sid, position=[0.2, 0.0, 0.0]))
-    s.add_body(RigidBody("slider", 0.5, [1e-3, 1e-3, 1e-3], position=[slider_guess, 0.0, 0.0]))
-    z = [0.0, 0.0, 1.0]
-    s.add_joint(Joint("crank", "revolute", "world", "origin", "crank", "origin", axis=z,
-                      position=position))
-    s.add_joint(Joint("pin1", "revolute", "crank", "pin", "rod", "root", axis=z))
-    s.add_joint(Joint("guide", "prismatic", "world", "origin", "slider", "origin", axis=[1, 0, 0]))
-    s.add_joint(Joint("pin2", "revolute", "rod", "tip", "slider", "origin", axis=z))
-    return s
+def _slider_crank(n_modes: int, position=None, slider_guess=1.23):
+    """The undriven flexible slider crank (mech_helpers.slider_crank), slider 3 cm off."""
+    return slider_crank(n_modes, position=position, slider_guess=slider_guess)
 
 
 def test_closed_loop_without_initial_starts_undeformed():

@@ -9,12 +9,11 @@ import logging
 
 import numpy as np
 import pytest
-from mech_helpers import G, run
+from mech_helpers import G, run, slider_crank
 
 from flexsim.errors import SimulationError
 from flexsim.functions import Constant, ConstantSpeed, Ramp
-from flexsim.mbs import Joint, ModalBody, RigidBody, System
-from lumped import lumped_beam_sid
+from flexsim.mbs import Joint, RigidBody, System
 from flexsim.simulate import initial_state
 
 X, Z = [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]
@@ -101,27 +100,9 @@ def test_consistent_redundancy_is_a_warning_and_the_run_is_right(caplog, slide_f
 
 
 def _slider_crank(modes: int) -> System:
-    """Planar slider crank of spatial joints (x-y plane, 3 revolutes + 1 prismatic): 3 rows
-    more than needed; with ``modes = 1`` the conrod is flexible with its in-plane mode only."""
-    s = System(gravity=[0.0, -G, 0.0])
-    s.add_body(RigidBody("crank", 1.0, [1e-3, 1e-3, 1e-3], com=[0.1, 0, 0],
-                         frames={"pin": [0.2, 0.0, 0.0]}))
-    if modes:
-        sid = lumped_beam_sid(length=1.0, n_elements=6, width=0.01, height=0.03, n_modes=modes,
-                              hub_inertia=[1e-4] * 3)
-        s.add_body(ModalBody("rod", sid, position=[0.2, 0.0, 0.0]))
-        tip = "tip"
-    else:
-        s.add_body(RigidBody("rod", 1.0, [1e-4, 0.08, 0.08], com=[0.5, 0, 0],
-                             position=[0.2, 0.0, 0.0], frames={"tip": [1.0, 0.0, 0.0]}))
-        tip = "tip"
-    s.add_body(RigidBody("slider", 0.5, [1e-3, 1e-3, 1e-3], position=[1.2, 0.0, 0.0]))
-    s.add_joint(Joint("crank", "revolute", "world", "origin", "crank", "origin", axis=Z,
-                      drive=ConstantSpeed(2.0)))
-    s.add_joint(Joint("pin1", "revolute", "crank", "pin", "rod", "root" if modes else "origin", axis=Z))
-    s.add_joint(Joint("guide", "prismatic", "world", "origin", "slider", "origin", axis=X))
-    s.add_joint(Joint("pin2", "revolute", "rod", tip, "slider", "origin", axis=Z))
-    return s
+    """The driven slider crank; with ``modes = 1`` the conrod is flexible with its in-plane
+    mode only."""
+    return slider_crank(modes, drive=ConstantSpeed(2.0))
 
 
 @pytest.mark.parametrize("modes", [0, 1], ids=["rigid", "in-plane-mode"])
