@@ -20,7 +20,9 @@ from __future__ import annotations
 import dataclasses
 import logging
 import re
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -81,30 +83,58 @@ def read_mesh(path: str | Path, units: str = "m-kg-s") -> SolidMesh:
         Unreadable, truncated or malformed file (with the section or line), no tetrahedra,
         mixed tet4/tet10.
     """
-    L, _, _ = unit_factors(units)
+    unit_factors(units)  # an unknown unit system is refused before the file is read
     path = Path(path)
     if path.is_dir():
-        raise MeshError(f"{path}: is a directory; expected a mesh file (.msh, .inp or .bdf)")
+        raise MeshError(f"{path}: is a directory; expected a mesh file ({_KNOWN})")
     if not path.is_file():
         raise MeshError(f"{path}: no such mesh file")
     suffix = path.suffix.lower()
-    fmt = {".msh": "gmsh", ".inp": "abaqus", ".bdf": "nastran", ".nas": "nastran",
-           ".dat": "nastran", ".fem": "nastran"}.get(suffix)
-    if fmt is None:
-        raise MeshError(f"{path}: unknown mesh format {suffix!r}; expected .msh, .inp or .bdf")
+    reader = _BY_SUFFIX.get(suffix)
+    if reader is None:
+        raise MeshError(f"{path}: unknown mesh format {suffix!r}; expected {_KNOWN}")
     if path.stat().st_size == 0:
-        raise MeshError(f"{path}: empty file; expected a mesh in {fmt} format")
-    if fmt == "gmsh":
-        mesh = _from_gmsh(_read_gmsh(path), path)
-        mesh = dataclasses.replace(mesh, points=mesh.points * L, units=units)
-    else:
-        from .decks import read_abaqus, read_nastran
-
-        deck = (read_abaqus if fmt == "abaqus" else read_nastran)(path)
-        mesh = _from_deck(deck, path, units)
-    mesh = orient_elements(mesh)
-    warn_units(mesh, fmt)
+        raise MeshError(f"{path}: empty file; expected a mesh in {reader.name} format")
+    mesh = orient_elements(reader.read(path, units))
+    warn_units(mesh, reader.name)
     return mesh
+
+
+@dataclass(frozen=True)
+class MeshReader:
+    """A mesh format: its name (in messages), its file suffixes (lower case) and
+    ``read(path, units) -> SolidMesh`` in SI (before the elements are oriented)."""
+
+    name: str
+    suffixes: tuple[str, ...]
+    read: Callable[[Path, str], SolidMesh]
+
+
+def _gmsh(path: Path, units: str) -> SolidMesh:
+    mesh = _from_gmsh(_read_gmsh(path), path)
+    return dataclasses.replace(mesh, points=mesh.points * unit_factors(units)[0], units=units)
+
+
+def _abaqus(path: Path, units: str) -> SolidMesh:
+    from .decks import read_abaqus
+
+    return _from_deck(read_abaqus(path), path, units)
+
+
+def _nastran(path: Path, units: str) -> SolidMesh:
+    from .decks import read_nastran
+
+    return _from_deck(read_nastran(path), path, units)
+
+
+#: The mesh readers, one per format; :func:`read_mesh` picks one by the file's suffix.
+READERS: tuple[MeshReader, ...] = (
+    MeshReader("gmsh", (".msh",), _gmsh),
+    MeshReader("abaqus", (".inp",), _abaqus),
+    MeshReader("nastran", (".bdf", ".nas", ".dat", ".fem"), _nastran),
+)
+_BY_SUFFIX = {suffix: r for r in READERS for suffix in r.suffixes}
+_KNOWN = ", ".join(r.suffixes[0] for r in READERS[:-1]) + f" or {READERS[-1].suffixes[0]}"
 
 
 def _read_gmsh(path: Path):
