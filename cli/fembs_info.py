@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.rtol is not None and not (math.isfinite(args.rtol) and args.rtol > 0):
         raise FembsError(f"--rtol must be a positive relative tolerance, got {args.rtol}")
-    fmt = {"h5": "HDF5", "sid_fem": "FEMBS ASCII"}.get(format_of(args.file).name, "SID")
+    fmt = format_of(args.file).label
     gr, ge = layouts(args.gr_layout, args.ge_layout)
     sid, choices = read_sid_layouts(args.file, gr_layout=gr, ge_layout=ge)
     print(summary(sid, args.file, fmt, choices))

@@ -11,6 +11,8 @@ from fembs_py.errors import FembsError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from fembs_py.sid.io import formats  # the SID format registry (imports no numpy)
+
     p.add_argument("mesh", help="mesh file: .msh (gmsh 2.2/4.x), .inp (Abaqus), .bdf (Nastran)")
     p.add_argument("-o", "--output", help="SID file to write (default: MESH with .sid.h5 beside it)")
     p.add_argument("--material", help="material for every element: steel|aluminium|titanium or E,NU,RHO "
@@ -26,7 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="interface coupling: rigid spider (rbe2, default) or distributing (rbe3); bare: the "
                    "default for interfaces without a deck coupling; INTERFACE=KIND for one (repeatable)")
     p.add_argument("--order", type=int, choices=[1, 2], help="element order: 1 tet4, 2 tet10 (default: the mesh's)")
-    p.add_argument("--format", choices=["h5", "sid_fem"], help="output format (default from -o, else h5)")
+    p.add_argument("--format", choices=[f.name for f in formats()],
+                   help="output format (default from -o, else h5)")
     p.add_argument("--damping", type=float, default=0.0, help="modal damping ratio zeta for De (default 0)")
     p.add_argument("--nodes", type=int, default=0, metavar="N",
                    help="add N spread-out surface nodes as SID output nodes")

@@ -206,10 +206,12 @@ def mode_kinds(sid: SID) -> tuple[str, ...]:
 
 
 def default_output(mesh_path: str | Path, fmt: str = "h5") -> Path:
-    """``mesh.msh`` -> ``mesh.sid.h5`` (or ``mesh.SID_FEM``) beside the mesh."""
+    """``mesh.msh`` -> ``mesh.sid.h5`` (or ``mesh.SID_FEM``: the format's output suffix) beside the mesh."""
+    from ..sid.io import format_named
+
     p = Path(mesh_path)
     stem = p.name[: -len(p.suffix)] if p.suffix else p.name
-    return p.with_name(stem + (".sid.h5" if fmt == "h5" else ".SID_FEM"))
+    return p.with_name(stem + format_named(fmt).output_suffix)
 
 
 def peak_memory_mb() -> float:

@@ -18,9 +18,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Mapping
 
+from typing import TYPE_CHECKING
+
 from ..files import check_output_path
 from .errors import SIDFormatError
-from .model import SID
+
+if TYPE_CHECKING:  # pragma: no cover - typing only (the registry imports no numpy)
+    from .model import SID
 
 GR_LAYOUTS = ("axis", "mode")
 
@@ -38,22 +42,55 @@ class SIDFormat:
     module
         Module defining ``read(path)`` and ``write(path, sid, **options)``; a format with
         a choice of Gr/Ge column layouts also ``read_layouts(path, *, gr_layout, ge_layout)``.
+    title
+        What to call it in a summary (``"HDF5"``); the name if empty.
+    default_suffix
+        The ending of a default output name (``".sid.h5"``); the first suffix if empty.
     """
 
     name: str
     suffixes: tuple[str, ...]
     module: str
+    title: str = ""
+    default_suffix: str = ""
+
+    @property
+    def label(self) -> str:
+        """:attr:`title`, or the name."""
+        return self.title or self.name
+
+    @property
+    def output_suffix(self) -> str:
+        """:attr:`default_suffix`, or the first suffix."""
+        return self.default_suffix or self.suffixes[0]
 
 
 _FORMATS: list[SIDFormat] = [
-    SIDFormat("h5", (".sid.h5", ".h5"), "fembs_py.sid.h5"),
-    SIDFormat("sid_fem", (".sid_fem",), "fembs_py.sid.sid_fem"),
+    SIDFormat("h5", (".sid.h5", ".h5"), "fembs_py.sid.h5", "HDF5", ".sid.h5"),
+    SIDFormat("sid_fem", (".sid_fem",), "fembs_py.sid.sid_fem", "FEMBS ASCII", ".SID_FEM"),
 ]
 
 
 def register_format(fmt: SIDFormat) -> None:
     """Add a format; later registrations win over earlier ones for the same suffix."""
     _FORMATS.insert(0, fmt)
+
+
+def formats() -> tuple[SIDFormat, ...]:
+    """The registered formats, one per name (the latest registration of a name wins)."""
+    seen: dict[str, SIDFormat] = {}
+    for fmt in _FORMATS:
+        seen.setdefault(fmt.name, fmt)
+    return tuple(seen.values())
+
+
+def format_named(name: str) -> SIDFormat:
+    """The registered format called ``name``; SIDFormatError naming the known ones otherwise."""
+    for fmt in formats():
+        if fmt.name == name:
+            return fmt
+    raise SIDFormatError(f"unknown SID format {name!r}; expected one of "
+                         f"{', '.join(f.name for f in formats())}")
 
 
 def format_of(path: str | os.PathLike) -> SIDFormat:
@@ -138,6 +175,8 @@ def write_sid(path: str | os.PathLike, sid: SID, **options) -> None:
     options
         Format options; the ASCII writer takes ``gr_layout="axis"|"mode"``.
     """
+    from .model import SID
+
     if not isinstance(sid, SID):
         raise TypeError(f"write_sid({str(path)!r}, ...): expected a SID, got {type(sid).__name__}")
     fmt = format_of(path)

@@ -41,3 +41,24 @@ def test_gr_layout_option(tmp_path):
 def test_missing_file_is_an_os_error(tmp_path):
     with pytest.raises(FileNotFoundError):
         read_sid(tmp_path / "absent.SID_FEM")
+
+
+def test_the_format_registry_is_read_by_the_commands_and_the_default_output():
+    from cli.fembs_reduce import add_arguments
+    from fembs_py.reduction.pipeline import default_output
+    from fembs_py.sid.io import format_named, formats
+
+    names = [f.name for f in formats()]
+    assert names == ["h5", "sid_fem"]
+    for fmt in formats():
+        out = default_output("parts/rod.msh", fmt.name)
+        assert format_of(out) == fmt and out.parent.name == "parts"
+    assert format_named("sid_fem").label == "FEMBS ASCII"
+    with pytest.raises(SIDFormatError, match="unknown SID format 'vtk'; expected one of h5, sid_fem"):
+        format_named("vtk")
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    action = next(a for a in parser._actions if a.dest == "format")
+    assert list(action.choices) == names
