@@ -159,8 +159,43 @@ def frequency_response_modes(
     nq = phi.shape[1]
     phi = _m_normalize(phi, M) if nq else phi
     f_kept = np.sqrt(np.abs(np.einsum("ik,ik->k", phi, K @ phi))) / (2 * np.pi)
+    shift, cutoff = _shift_and_cutoff(f_kept, frame, shift_hz, f_interest, cutoff_hz)
+    names = list(names) if names is not None else [f"mode {k + 1}: {f:.1f} Hz" for k, f in enumerate(f_kept)]
+    if len(names) != nq:
+        raise ReductionError(f"{len(names)} mode names for {nq} modes")
+    p, meta = _unit_loads(model, loads, frame)
+    u = _shifted_response(model, K, M, p, frame, shift)
+    basis = phi
+    if frame is None:
+        r = model.rigid_modes()
+        r = r @ np.linalg.inv(np.linalg.cholesky(r.T @ (M @ r))).T  # M-orthonormal rigid modes
+        basis = np.hstack([r, phi])
+    kept_cols, kept_meta, candidates = _orthogonalize(M, basis, u, meta)
+    if not kept_cols:
+        return FRMResult(phi, f_kept, tuple(names), ("eigen",) * nq, tuple(candidates), (), shift, cutoff)
+    out_modes, out_f, out_names, out_kinds, dropped, dominated, n_frm = _enriched_modes(
+        K, M, phi, np.column_stack(kept_cols), names, kept_meta, cutoff)
+    final = _candidate_report(candidates, dominated, cutoff)
+    order = np.argsort(out_f, kind="stable")
+    log.info("FRM: %d candidates, %d new modes kept, %d above the cut-off %.1f Hz",
+             len(meta), n_frm, len(dropped), cutoff)
+    return FRMResult(
+        np.column_stack([out_modes[i] for i in order]),
+        np.asarray(out_f)[order],
+        tuple(out_names[i] for i in order),
+        tuple(out_kinds[i] for i in order),
+        tuple(final),
+        tuple(dropped),
+        shift,
+        cutoff,
+    )
+
+
+def _shift_and_cutoff(f_kept: np.ndarray, frame, shift_hz, f_interest, cutoff_hz) -> tuple[float, float]:
+    """The shift W/(2 pi) [Hz] and the cut-off [Hz] from the band of interest (default: the
+    kept modes' range): half its lowest and five times its highest frequency."""
     if f_interest is None:
-        if nq == 0:
+        if len(f_kept) == 0:
             raise ReductionError("no kept modes: give the frequency band of interest (f_interest)")
         f_interest = (float(f_kept.min()), float(f_kept.max()))
     lo, hi = f_interest
@@ -168,10 +203,12 @@ def frequency_response_modes(
     cutoff = 5.0 * hi if cutoff_hz is None else float(cutoff_hz)
     if shift < 0 or (frame is None and shift == 0):
         raise ReductionError(f"FRM shift must be > 0 Hz for a free body (>= 0 held), got {shift}")
-    names = list(names) if names is not None else [f"mode {k + 1}: {f:.1f} Hz" for k, f in enumerate(f_kept)]
-    if len(names) != nq:
-        raise ReductionError(f"{len(names)} mode names for {nq} modes")
+    return shift, cutoff
 
+
+def _unit_loads(model: StructureModel, loads: Mapping[str, Sequence[str]], frame
+                ) -> tuple[np.ndarray, list[tuple[str, str]]]:
+    """The unit interface loads (n, k) in the model space and their (interface, direction)."""
     meta, cols = [], []
     for iface, dirs in loads.items():
         if iface == frame:
@@ -180,8 +217,11 @@ def frequency_response_modes(
         meta += [(iface, d) for d in dirs]
     if not meta:
         raise ReductionError("no FRM loads given")
-    p = np.hstack(cols)
+    return np.hstack(cols), meta
 
+
+def _shifted_response(model: StructureModel, K, M, p: np.ndarray, frame, shift: float) -> np.ndarray:
+    """``(K - W^2 M)^-1 p`` with the frame interface held (its rows zero)."""
     free = np.ones(model.n, bool)
     if frame is not None:
         free[model.interface(frame)] = False
@@ -191,13 +231,12 @@ def frequency_response_modes(
                    definite=frame is not None)
     u = np.zeros_like(p)
     u[free] = lu.solve(np.ascontiguousarray(p[free]))
+    return u
 
-    basis = phi
-    if frame is None:
-        r = model.rigid_modes()
-        r = r @ np.linalg.inv(np.linalg.cholesky(r.T @ (M @ r))).T  # M-orthonormal rigid modes
-        basis = np.hstack([r, phi])
 
+def _orthogonalize(M, basis: np.ndarray, u: np.ndarray, meta):
+    """The responses M-orthonormalized against ``basis`` and each other (Gram-Schmidt, twice):
+    ``(kept columns, their (interface, direction), one FRMCandidate per response)``."""
     candidates: list[FRMCandidate] = []
     kept_cols, kept_meta = [], []
     for (iface, d), col in zip(meta, u.T):
@@ -215,10 +254,17 @@ def frequency_response_modes(
         kept_cols.append(x / norm)
         kept_meta.append((iface, d))
         candidates.append(FRMCandidate(iface, d, "kept", ""))
-    if not kept_cols:
-        return FRMResult(phi, f_kept, tuple(names), ("eigen",) * nq, tuple(candidates), (), shift, cutoff)
+    return kept_cols, kept_meta, candidates
 
-    v = np.column_stack(kept_cols)
+
+def _enriched_modes(K, M, phi: np.ndarray, v: np.ndarray, names, kept_meta, cutoff: float):
+    """The eigenmodes of the basis [phi, v], each named after the kept eigenmode or the FRM
+    candidate that dominates it (modal-mass share); FRM modes above ``cutoff`` are dropped.
+
+    Returns ``(modes, frequencies, names, kinds, dropped, dominated, n_frm)``; ``dominated``
+    maps a candidate's column to the FRM numbers it dominates (-1: one above the cut-off).
+    """
+    nq = phi.shape[1]
     b = np.hstack([phi, v])
     kb = b.T @ (K @ b)
     mb = b.T @ (M @ b)
@@ -254,7 +300,11 @@ def frequency_response_modes(
     if len(eigen_taken) < nq:
         lost = sorted(set(range(nq)) - eigen_taken)
         log.warning("FRM: kept eigenmodes %s changed beyond recognition in the enriched basis", lost)
-    # report every kept candidate by the modes it dominates
+    return out_modes, out_f, out_names, out_kinds, dropped, dominated, n_frm
+
+
+def _candidate_report(candidates, dominated: dict[int, list[int]], cutoff: float) -> list[FRMCandidate]:
+    """Every kept candidate reported by the modes it dominates."""
     final, ci = [], 0
     for cand in candidates:
         if cand.status == "dependent":
@@ -271,16 +321,4 @@ def frequency_response_modes(
         else:
             final.append(FRMCandidate(cand.interface, cand.direction, "merged",
                                       "independent, but no mode of the enriched basis is dominated by it"))
-    order = np.argsort(out_f, kind="stable")
-    log.info("FRM: %d candidates, %d new modes kept, %d above the cut-off %.1f Hz",
-             len(meta), n_frm, len(dropped), cutoff)
-    return FRMResult(
-        np.column_stack([out_modes[i] for i in order]),
-        np.asarray(out_f)[order],
-        tuple(out_names[i] for i in order),
-        tuple(out_kinds[i] for i in order),
-        tuple(final),
-        tuple(dropped),
-        shift,
-        cutoff,
-    )
+    return final
