@@ -238,58 +238,14 @@ def build_beam_sid(
     A, Iy, Iz, It = section.A, section.Iy, section.Iz, section.It
     nq = len(modes)
     x, w = gauss_rule(0.0, L, _segments(modes))
-    part_w = rho * np.array([A, Iz, Iy])  # weights of the parts (1, y, z): int rho {1, y^2, z^2} dA
-    phi = mode_fields(modes, x)
-    c = position_field(x)
-
     mass = rho * A * L
-    Scc = _outer(c, c, w, part_w)[0, 0]
-    Sc = _outer(c, phi, w, part_w)[0]  # (nq, 3, 3): int c Phi_k^T
-    Spp = _outer(phi, phi, w, part_w)  # (nq, nq, 3, 3): int Phi_i Phi_k^T
-    ct0 = np.einsum("g,iga->ia", w * rho * A, phi[:, :, 0, :])
-    eye = np.eye(3)
-
-    J0 = np.trace(Scc) * eye - Scc
-    trk = np.trace(Sc, axis1=1, axis2=2)
-    J1 = 2.0 * trk[:, None, None] * eye - Sc - Sc.transpose(0, 2, 1)  # (nq, 3, 3)
-    cr0 = _axial(Sc)
-    cr1 = _axial(Spp.transpose(1, 0, 2, 3))  # [i, k, :] = int Phi_k x Phi_i
-    me = np.trace(Spp, axis1=2, axis2=3)
-    gr = -2.0 * (Sc.transpose(0, 2, 1) - trk[:, None, None] * eye)  # (nq, 3, 3)
-    oe0 = oe_coefficients(Sc.transpose(0, 2, 1))
-    oe1 = oe_coefficients(Spp)  # [i, k, 6]: centrifugal softening
-
-    ke = np.zeros((nq, nq))
-    stiff = {"axial": (material.E * A, 1), "bending_xy": (material.E * Iz, 2),
-             "bending_xz": (material.E * Iy, 2), "torsion": (material.G * It, 1)}
-    for fam, (rigidity, order) in stiff.items():
-        idx = [k for k, m in enumerate(modes) if m.family == fam]
-        if idx:
-            d = np.array([modes[k].form.derivative(x, order) for k in idx])
-            ke[np.ix_(idx, idx)] = rigidity * np.einsum("g,ig,kg->ik", w, d, d)
-    ke = 0.5 * (ke + ke.T)
-    me = 0.5 * (me + me.T)
-    omega = np.sqrt(np.diag(ke) / np.diag(me)) if nq else np.zeros(0)
-    zeta = np.array([m.damping for m in modes])
-    de = np.diag(2.0 * zeta * omega * np.diag(me))
-
+    ct0, J0, J1, cr0, cr1, me, gr, oe0, oe1 = _inertia_terms(modes, x, w, rho, A, Iy, Iz)
+    ke, me, de, omega = _elastic_terms(modes, x, w, material, section, me)
     ct1 = None
     fx_nodes = {}
     if second_order and nq:
-        # Phi_x[i, k](x) = -int_0^x Theta_i' Theta_k'. Its integrals over the volume,
-        # int Phi_x dx and int x Phi_x dx, become single integrals by parts:
-        # -int (L - xi) f(xi) dxi and -int (L^2 - xi^2)/2 f(xi) dxi.
-        m0 = -rho * A * _slope_products(modes, x, w, L - x)
-        m1 = -rho * A * _slope_products(modes, x, w, 0.5 * (L * L - x * x))
-        ct1 = np.zeros((nq, 3, nq))
-        ct1[:, 0, :] = m0
-        s2 = np.zeros((nq, nq, 3, 3))
-        s2[:, :, 0, 0] = m1  # int rho Phi2_ik c^T: only the x-x entry survives the section integral
-        oe1 = oe1 + oe_coefficients(s2)
-        for nname, xn in frames.items():
-            if xn > 0.0:
-                xs, ws = gauss_rule(0.0, xn, _segments(modes))
-                fx_nodes[nname] = -_slope_products(modes, xs, ws, np.ones_like(xs))
+        ct1, oe1_stiffening, fx_nodes = _second_order_terms(modes, x, w, L, rho * A, frames)
+        oe1 = oe1 + oe1_stiffening
 
     gr_grouped = gr.transpose(1, 2, 0).reshape(3, 3 * nq)  # [r, a*nq + k] = Gr_k[r, a]
     ge = 2.0 * cr1  # [i, k, a]
@@ -336,6 +292,75 @@ def build_beam_sid(
 
         sid = replace(sid, surface=beam_surface(L, section, modes))
     return sid
+
+
+def _inertia_terms(modes, x: np.ndarray, w: np.ndarray, rho: float, A: float, Iy: float, Iz: float):
+    """The volume integrals of the beam (Gauss points ``x`` [m], weights ``w``): ``(ct0, J0,
+    J1, cr0, cr1, me, gr, oe0, oe1)`` in the shapes the SID terms are built from (first
+    order in the mode shapes; the section enters through ``rho {A, Iz, Iy}``)."""
+    part_w = rho * np.array([A, Iz, Iy])  # weights of the parts (1, y, z): int rho {1, y^2, z^2} dA
+    phi = mode_fields(modes, x)
+    c = position_field(x)
+    Scc = _outer(c, c, w, part_w)[0, 0]
+    Sc = _outer(c, phi, w, part_w)[0]  # (nq, 3, 3): int c Phi_k^T
+    Spp = _outer(phi, phi, w, part_w)  # (nq, nq, 3, 3): int Phi_i Phi_k^T
+    ct0 = np.einsum("g,iga->ia", w * rho * A, phi[:, :, 0, :])
+    eye = np.eye(3)
+
+    J0 = np.trace(Scc) * eye - Scc
+    trk = np.trace(Sc, axis1=1, axis2=2)
+    J1 = 2.0 * trk[:, None, None] * eye - Sc - Sc.transpose(0, 2, 1)  # (nq, 3, 3)
+    cr0 = _axial(Sc)
+    cr1 = _axial(Spp.transpose(1, 0, 2, 3))  # [i, k, :] = int Phi_k x Phi_i
+    me = np.trace(Spp, axis1=2, axis2=3)
+    gr = -2.0 * (Sc.transpose(0, 2, 1) - trk[:, None, None] * eye)  # (nq, 3, 3)
+    oe0 = oe_coefficients(Sc.transpose(0, 2, 1))
+    oe1 = oe_coefficients(Spp)  # [i, k, 6]: centrifugal softening
+    return ct0, J0, J1, cr0, cr1, me, gr, oe0, oe1
+
+
+def _elastic_terms(modes, x: np.ndarray, w: np.ndarray, material: Material, section: Section,
+                   me: np.ndarray):
+    """``(ke, me, de, omega)``: the modal stiffness [N/m or N m] from the strain energy of
+    each family, the symmetrized mass, the modal damping ``2 zeta omega m`` and the modal
+    frequencies [rad/s]."""
+    nq = len(modes)
+    A, Iy, Iz, It = section.A, section.Iy, section.Iz, section.It
+    ke = np.zeros((nq, nq))
+    stiff = {"axial": (material.E * A, 1), "bending_xy": (material.E * Iz, 2),
+             "bending_xz": (material.E * Iy, 2), "torsion": (material.G * It, 1)}
+    for fam, (rigidity, order) in stiff.items():
+        idx = [k for k, m in enumerate(modes) if m.family == fam]
+        if idx:
+            d = np.array([modes[k].form.derivative(x, order) for k in idx])
+            ke[np.ix_(idx, idx)] = rigidity * np.einsum("g,ig,kg->ik", w, d, d)
+    ke = 0.5 * (ke + ke.T)
+    me = 0.5 * (me + me.T)
+    omega = np.sqrt(np.diag(ke) / np.diag(me)) if nq else np.zeros(0)
+    zeta = np.array([m.damping for m in modes])
+    de = np.diag(2.0 * zeta * omega * np.diag(me))
+    return ke, me, de, omega
+
+
+def _second_order_terms(modes, x: np.ndarray, w: np.ndarray, L: float, rho_a: float,
+                        frames: dict[str, float]):
+    """The foreshortening terms: ``(ct1, oe1 stiffening, node phi_x by frame name)``."""
+    nq = len(modes)
+    # Phi_x[i, k](x) = -int_0^x Theta_i' Theta_k'. Its integrals over the volume,
+    # int Phi_x dx and int x Phi_x dx, become single integrals by parts:
+    # -int (L - xi) f(xi) dxi and -int (L^2 - xi^2)/2 f(xi) dxi.
+    m0 = -rho_a * _slope_products(modes, x, w, L - x)
+    m1 = -rho_a * _slope_products(modes, x, w, 0.5 * (L * L - x * x))
+    ct1 = np.zeros((nq, 3, nq))
+    ct1[:, 0, :] = m0
+    s2 = np.zeros((nq, nq, 3, 3))
+    s2[:, :, 0, 0] = m1  # int rho Phi2_ik c^T: only the x-x entry survives the section integral
+    fx_nodes = {}
+    for nname, xn in frames.items():
+        if xn > 0.0:
+            xs, ws = gauss_rule(0.0, xn, _segments(modes))
+            fx_nodes[nname] = -_slope_products(modes, xs, ws, np.ones_like(xs))
+    return ct1, oe_coefficients(s2), fx_nodes
 
 
 def _j6(j: np.ndarray) -> np.ndarray:
