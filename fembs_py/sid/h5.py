@@ -83,6 +83,14 @@ def _index_width(n: int) -> int:
     return max(4, len(str(max(n - 1, 0))))
 
 
+def _numbered_groups(parent, items):
+    """``(group, item)`` for each item, in a new subgroup of ``parent`` named by its index
+    (zero-padded, so that the names sort in order)."""
+    width = _index_width(len(items))
+    for i, item in enumerate(items):
+        yield parent.create_group(f"{i:0{width}d}"), item
+
+
 def write(path: str | os.PathLike, sid: SID, *, gr_layout: str = "axis",
           ge_layout: str | None = None) -> None:
     """Write ``sid`` to an HDF5 file, atomically (temporary name + rename).
@@ -108,10 +116,7 @@ def _write_file(f, sid: SID) -> None:
     refmod = f.create_group("refmod")
     refmod.attrs["mass"] = np.float64(sid.mass)
     _create(refmod, "ielastq", _strings(sid.ielastq))
-    frame = f.create_group("frame")
-    width = _index_width(len(sid.nodes))
-    for i, node in enumerate(sid.nodes):
-        g = frame.create_group(f"{i:0{width}d}")
+    for g, node in _numbered_groups(f.create_group("frame"), sid.nodes):
         _set_str(g, "name", node.name)
         _set_str(g, "rframe", node.rframe)
         for term in NODE_TERMS:
@@ -127,10 +132,7 @@ def _write_file(f, sid: SID) -> None:
         _create(s, "triangles", sid.surface.triangles)
         _create(s, "modes", sid.surface.modes, compression="gzip", compression_opts=4, shuffle=True)
     if sid.load_cases:
-        cases = f.create_group("load_cases")
-        width = _index_width(len(sid.load_cases))
-        for i, case in enumerate(sid.load_cases):
-            g = cases.create_group(f"{i:0{width}d}")
+        for g, case in _numbered_groups(f.create_group("load_cases"), sid.load_cases):
             _set_str(g, "name", case.name)
             _set_str(g, "kind", case.kind)
             _set_str(g, "node", case.node)
