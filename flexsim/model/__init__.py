@@ -2,27 +2,8 @@
 
 from __future__ import annotations
 
-from .spec import (
-    JOINT_COORDINATES,
-    JOINT_UNITS,
-    BeamBodySpec,
-    BodySpec,
-    BumpStopSpec,
-    ForceSpec,
-    FrameSpec,
-    FrictionSpec,
-    JointSpec,
-    JointSpringDamperSpec,
-    LoadSpec,
-    ModalBodySpec,
-    ModelSpec,
-    OutputSpec,
-    RigidBodySpec,
-    ShapeSpec,
-    SignalSpec,
-    SimulationSpec,
-    SpringDamperSpec,
-)
+from .spec import *  # noqa: F403 (the package's face hands on the records of spec.__all__)
+from .spec import __all__ as _RECORDS
 
 
 def load_model(path):
@@ -32,9 +13,4 @@ def load_model(path):
     return _load(path)
 
 
-__all__ = [
-    "JOINT_COORDINATES", "JOINT_UNITS", "BeamBodySpec", "BodySpec", "BumpStopSpec", "ForceSpec",
-    "FrameSpec", "FrictionSpec", "JointSpec", "JointSpringDamperSpec", "LoadSpec", "ModalBodySpec",
-    "ModelSpec", "OutputSpec", "RigidBodySpec", "ShapeSpec", "SignalSpec", "SimulationSpec",
-    "SpringDamperSpec", "load_model",
-]
+__all__ = [*_RECORDS, "load_model"]

@@ -32,6 +32,14 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
     from fembs_py.sid.model import SID
     from flexsim.functions import TimeFunction
 
+#: What ``flexsim.model`` hands on.
+__all__ = [
+    "JOINT_COORDINATES", "JOINT_UNITS", "BeamBodySpec", "BodySpec", "BumpStopSpec", "ForceSpec",
+    "FrameSpec", "FrictionSpec", "JointSpec", "JointSpringDamperSpec", "LoadSpec", "ModalBodySpec",
+    "ModelSpec", "OutputSpec", "RigidBodySpec", "ShapeSpec", "SignalSpec", "SimulationSpec",
+    "SpringDamperSpec",
+]
+
 #: Joint types and the names of their coordinates (the order of ``position``,
 #: ``velocity`` arrays and of the results ``/joints/<name>/position`` columns): a view of
 #: the records in :mod:`flexsim.joint_types`, which say everything else about a type.
