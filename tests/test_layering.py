@@ -89,13 +89,14 @@ def test_the_graph_is_read():
     assert "flexsim.joint_types" in GRAPH["flexsim.mbs.joints"]
     assert "fembs_py.fe.elements" in GRAPH["fembs_py.geometric.kernel"]
     assert "fembs_py.sid.model" in GRAPH["flexsim.mbs.bodies"]
+    assert "fembs_py.files" in GRAPH["flexsim.plot"]  # an import inside a function counts
+    assert "flexsim.mbs.system" not in GRAPH["flexsim.mbs.evaluation"]  # TYPE_CHECKING only
 
 
 def test_flexsim_uses_only_the_sid_contract_and_the_file_helper():
     bad = sorted(f"{m} -> {t}" for m, ts in GRAPH.items() if m.split(".")[0] == "flexsim"
                  for t in ts if t.split(".")[0] == "fembs_py"
-                 and not any(t == a or t.startswith(a + ".") for a in FLEXSIM_MAY_USE)
-                 and t != "fembs_py")
+                 and not any(t == a or t.startswith(a + ".") for a in FLEXSIM_MAY_USE))
     assert not bad, "flexsim imports fembs_py beyond its SID contract: " + ", ".join(bad)
 
 
