@@ -92,7 +92,7 @@ class ResultsWriter:
         check_results_output(self.path, inputs)
         self._own_lock = lock is None
         self.lock = OutputLock(self.path).acquire() if lock is None else lock
-        from fembs_py.sid.io import temp_path_beside
+        from fembs_py.files import temp_path_beside
 
         try:
             self.part = temp_path_beside(self.path, ".part", prefix=f"{self.path.name}.")
@@ -319,7 +319,7 @@ class ResultsWriter:
             finally:
                 self._closed = True
                 self._file.close()
-            from fembs_py.sid.io import publish
+            from fembs_py.files import publish
 
             try:
                 publish(self.part, self.path)
@@ -356,11 +356,11 @@ def _signal_key(text: str) -> str:
 def _joint_units(model) -> dict[str, str]:
     if model is None:
         return {}
-    from flexsim.model.spec import JOINT_UNITS
+    from flexsim.joint_types import JOINT_TYPES
 
     units = {}
     for name, joint in model.joints.items():
-        u = JOINT_UNITS[joint.type]
+        u = JOINT_TYPES[joint.type].units
         units[f"joints/{name}/position"] = ", ".join(u)
         units[f"joints/{name}/velocity"] = ", ".join(f"{x}/s" for x in u)
         units[f"joints/{name}/reaction"] = "N, N, N, N m, N m, N m"
