@@ -80,3 +80,18 @@ def test_cache_folder_order(monkeypatch, tmp_path):
     assert form_cache.cache_dir() == tmp_path / "xdg" / "flexsim"
     monkeypatch.setenv("FLEXSIM_CACHE_DIR", str(tmp_path / "own"))
     assert form_cache.cache_dir() == tmp_path / "own"
+
+
+def test_the_suite_uses_a_temporary_cache_not_the_users(monkeypatch):
+    # the root conftest.py points FLEXSIM_CACHE_DIR at a folder of its own under the
+    # temporary directory; a form computed in a test lands there, not in ~/.cache/flexsim
+    import tempfile
+
+    folder = form_cache.cache_dir()
+    assert folder == Path(os.environ["FLEXSIM_TEST_CACHE_DIR"])
+    assert folder.resolve().is_relative_to(Path(tempfile.gettempdir()).resolve())
+    assert not folder.resolve().is_relative_to((Path.home() / ".cache").resolve())
+    monkeypatch.setattr(form_cache, "_CACHE", None)
+    eigenforms.bending_form(("clamped", "pinned"), 1, 0.9)
+    assert list(folder.glob("bending-forms-*.json"))
+    form_cache._CACHE = None
