@@ -149,15 +149,15 @@ def simulate(system, settings, on_output=None, progress=None) -> RunStats:
     progress
         Optional ``progress(t, t_end)`` called at every output time.
     """
+    opts = dict(getattr(settings, "options", None) or {})
     try:
-        system.warm_up()
+        system.warm_up(dense_output=bool(opts.get("dense_output", False)))
     except (FlexsimError, FloatingPointError, np.linalg.LinAlgError, ValueError):
         pass  # a bad guess shows itself below, with a proper message
     # CPU time from here: numba's one-time kernel load (start-up) is not the run's cost
     cpu0 = time.process_time()
     name = getattr(settings, "integrator", "gen-alpha")
     t_end = float(settings.t_end)
-    opts = dict(getattr(settings, "options", None) or {})
     ss = SolverSettings(t_end=t_end, step=float(settings.step), tolerance=float(settings.tolerance),
                         output_step=float(settings.output_step),
                         max_cpu_time=float(getattr(settings, "max_cpu_time", math.inf)), options=opts)

@@ -208,31 +208,47 @@ class System:
             u[o + 6:o + body.nv] = body.qd0
         return u
 
-    def warm_up(self) -> None:
-        """Call every compiled kernel once at the initial guess, so that numba's one-time
-        compilation or cache load (~0.2 s per process) happens here, before a timed run."""
+    def warm_up(self, dense_output: bool = False) -> None:
+        """Call the compiled kernels a run needs once at the initial guess, so that numba's
+        one-time compilation or cache load (~0.2 s per process) happens here, before a timed
+        run. The dense-output kernel only with ``dense_output`` (the integrators' option of
+        that name): a run without it never calls it, and an empty cache would compile it for
+        nothing (~1 CPU-s). On an empty cache the constraint kernel is compiled by a helper
+        process meanwhile (:mod:`flexsim.mbs.precompile`)."""
         self.finalize()
         c = self.initial_config()
         u = np.zeros(self.layout.nv)
         lam = np.zeros(self.nrows)
-        ev = self.evaluate(0.0, c, u, lam[:self.nc])
-        ev.mass_matrix_and_body_forces()
+        helper = None
         if self.joints:
-            phi, B, _, _ = self.program.rows(0.0, c, u, True)
+            from .precompile import Helper
+
+            helper = Helper.start()
+        try:
+            ev = self.evaluate(0.0, c, u, lam[:self.nc])
+            ev.mass_matrix_and_body_forces()
+            c.retract(u, self.layout)
+            if dense_output:
+                from .kernels import hermite
+
+                hermite(u, u, u, u, u, 1.0, 0.5, self.layout.off, self.layout.nb)
+            if self.joints:
+                # the kernels that need no constraint rows first: the helper compiles those
+                self.program.reactions(c, np.zeros((self.nrows, self.layout.nv)), lam)
+                self.program.all_coordinates(c, u)
+                for j in self.joints:
+                    if self.program.has_coordinate(j.name):
+                        self.program.coordinate(j, c, u)
+                        self.program.coordinate(j, c, None)
+                        break
+        finally:
+            if helper is not None:
+                helper.wait()
+        if self.joints:
+            self.program.rows(0.0, c, u, True)
             self.program.rows(0.0, c, u, False)
-            self.program.reactions(c, B, lam)
-            self.program.all_coordinates(c, u)
-            for j in self.joints:
-                if self.program.has_coordinate(j.name):
-                    self.program.coordinate(j, c, u)
-                    self.program.coordinate(j, c, None)
-                    break
             for j in self.joints:
                 j.last0 = None
-        c.retract(u, self.layout)
-        from .kernels import hermite
-
-        hermite(u, u, u, u, u, 1.0, 0.5, self.layout.off, self.layout.nb)
 
     def evaluate(self, t: float, c: Config, u: np.ndarray | None = None,
                  lam: np.ndarray | None = None) -> Evaluation:

@@ -4,6 +4,8 @@ cached machine code and says nothing about compiling (issue 13 item 7, issue 16)
 
 from __future__ import annotations
 
+import json
+import logging
 import os
 import subprocess
 import sys
@@ -20,7 +22,8 @@ SCENE = ROOT / "examples" / "slider_crank" / "model.toml"
 def _run(out: Path, cache: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
     # 0.3 s of the scene: flexible beams, revolute and prismatic joints, a drive, Coulomb
-    # friction, dense output and records, i.e. every compiled kernel of flexsim.mbs
+    # friction and records, i.e. every compiled kernel of flexsim.mbs a run without dense
+    # output calls (the constraint kernel compiled by the helper process on the cold run)
     return subprocess.run([sys.executable, "-m", "cli.flexsim", "run", str(SCENE), "--t-end", "0.3",
                            "--no-plot", "-o", str(out)], cwd=ROOT, env=env, check=True,
                           capture_output=True, text=True, timeout=1800)
@@ -61,3 +64,64 @@ def test_first_run_with_an_empty_cache_equals_a_warm_run_bit_for_bit(tmp_path):
         # identical machine code, identical inputs: identical bits (NaN == NaN included)
         assert cold[name].dtype == warm[name].dtype, name
         assert np.array_equal(cold[name], warm[name], equal_nan=cold[name].dtype.kind == "f"), name
+
+
+_COMPILED = """
+import json, sys
+from numba.core import event
+import flexsim
+from flexsim.build import build_system
+
+names = []
+
+class L(event.Listener):
+    def on_start(self, ev):
+        names.append(ev.data["dispatcher"].py_func.__name__)
+    def on_end(self, ev):
+        pass
+
+event.register("numba:compile", L())
+build_system(flexsim.load(sys.argv[1]).spec).warm_up()
+print(json.dumps(names))
+"""
+
+
+def _compiled_in_process(cache: Path, env_extra=None) -> list[str]:
+    """Names of the functions numba compiled in a process running the scene's warm_up."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT), **(env_extra or {}))
+    out = subprocess.run([sys.executable, "-c", _COMPILED, str(SCENE)], cwd=ROOT, env=env,
+                         check=True, capture_output=True, text=True, timeout=1800).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+def test_the_constraint_kernel_is_compiled_by_the_helper_process_on_an_empty_cache_only(tmp_path):
+    cache = tmp_path / "numba-cache"
+    cold = _compiled_in_process(cache)
+    # the caller compiled the body kernel itself and loaded the constraint kernel (with its
+    # helpers) that the helper process had put into the cache meanwhile
+    assert "body_equations" in cold and "_coordinates" in cold
+    assert "constraint_rows" not in cold and "_position_into" not in cold
+    assert "hermite" not in cold  # no dense output: its kernel is not compiled
+    assert _compiled_in_process(cache) == []  # warm: nothing compiled, no helper needed
+
+
+def test_a_failed_helper_is_logged_and_leaves_the_compile_to_the_caller(caplog):
+    from flexsim.mbs import precompile
+
+    helper = precompile.Helper(subprocess.Popen(
+        [sys.executable, "-c", "import sys; sys.stderr.write('no luck'); sys.exit(3)"],
+        stderr=subprocess.PIPE))
+    with caplog.at_level(logging.DEBUG, logger="flexsim.mbs.precompile"):
+        helper.wait()  # no exception: the caller compiles the kernel itself
+    assert "compile helper failed (3): no luck" in caplog.text
+
+
+def test_no_helper_with_a_warm_cache_or_when_switched_off(monkeypatch):
+    from flexsim.mbs import precompile
+
+    monkeypatch.setattr(precompile, "rows_cached", lambda: True)
+    assert precompile.Helper.start() is None
+    monkeypatch.setattr(precompile, "rows_cached", lambda: False)
+    monkeypatch.setenv("FLEXSIM_NO_COMPILE_HELPER", "1")
+    assert precompile.Helper.start() is None
