@@ -109,11 +109,17 @@ def run(args: argparse.Namespace) -> int:
                      step=args.step, max_cpu_time=args.max_cpu_time)
     settings = model.settings(**overrides)
     bar = _Bar(settings.t_end) if sys.stderr.isatty() else None
+    worker = None
+    if not args.no_plot and model.spec.outputs.plot and model.spec.outputs.signals:
+        from cli.plot_worker import PlotWorker
+
+        worker = PlotWorker.start()  # imports matplotlib on the other core during the run
     try:
         # log lines (e.g. the compile notice of a first run) above the bar, not glued to it
         with stop_on_signals(), (bar.logging() if bar is not None else contextlib.nullcontext()):
             out = args.output if args.output is not None else default_results_path(model.path)  # never memory
-            result = model.run(out, **overrides, progress=bar, plot=False if args.no_plot else None)
+            result = model.run(out, **overrides, progress=bar, plot=False if args.no_plot else None,
+                               plotter=worker.plot if worker is not None else None)
     except RunInterrupted as exc:
         if bar is not None:
             bar.close()
@@ -131,6 +137,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
+        if worker is not None:
+            worker.close()
     print(summary(result, settings.t_end))
     if not result.ok:
         print(f"flexsim: error: {args.model}: the run failed: {result.message} "

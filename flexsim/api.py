@@ -268,7 +268,8 @@ class Model:
     def run(self, output: str | os.PathLike | None = BESIDE_MODEL, *, integrator: str | None = None,
             t_end: float | None = None, tolerance: float | None = None, step: float | None = None,
             max_cpu_time: float | None = None, progress: Callable | None = None,
-            plot: bool | None = None, options: dict | None = None) -> RunResult:
+            plot: bool | None = None, options: dict | None = None,
+            plotter: Callable | None = None) -> RunResult:
         """Simulate; write the results to a file or keep them in memory.
 
         Parameters
@@ -288,6 +289,10 @@ class Model:
         options
             Integrator options (e.g. ``{"rho_inf": 0.6}``), merged over
             ``[simulation.options]`` and checked against the integrator.
+        plotter
+            ``plotter(results_path) -> png_path`` draws the plot instead of
+            :func:`flexsim.plot.plot_signals` (``flexsim run`` passes a process that
+            imported matplotlib while the run integrated); default: that function.
 
         Returns
         -------
@@ -342,12 +347,12 @@ class Model:
 
             return self._simulate(spec, settings, lambda: ResultsWriter(out, spec, lock=lock,
                                                                         inputs=model_inputs(spec)),
-                                  out, progress, want_plot)
+                                  out, progress, want_plot, plotter)
         finally:
             lock.release()
 
     def _simulate(self, spec, settings, make_writer: Callable, out: Path | None, progress,
-                  want_plot: bool) -> RunResult:
+                  want_plot: bool, plotter: Callable | None = None) -> RunResult:
         """Build, integrate into ``make_writer()`` (a file or a memory writer), close it."""
         from flexsim.build import build_system
         from flexsim.results import ResultsStats
@@ -389,7 +394,7 @@ class Model:
         if want_plot and spec.outputs.signals and writer.samples and out is not None:
             from flexsim.plot import plot_signals
 
-            plot_path = plot_signals(out)
+            plot_path = (plotter or plot_signals)(out)
         return RunResult(stats.status, stats.message, float(stats.t_reached), stats, out, plot_path,
                          memory=_memory(writer))
 

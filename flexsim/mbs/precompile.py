@@ -43,6 +43,15 @@ def compile_rows() -> None:
                        np.zeros(0), 0, True)
 
 
+def child_env(**extra: str) -> dict[str, str]:
+    """The environment of a ``python`` child process that imports this very flexsim (the
+    folder holding the package first on ``PYTHONPATH``), plus ``extra``."""
+    env = dict(os.environ, **extra)
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
 def rows_cached() -> bool:
     """True if numba's cache folder has an entry for ``constraint_rows`` of these sources
     (or if that cannot be told: then no helper is started)."""
@@ -69,10 +78,7 @@ class Helper:
     def start(cls) -> Helper | None:
         if os.environ.get("FLEXSIM_NO_COMPILE_HELPER") or rows_cached():
             return None
-        env = dict(os.environ, FLEXSIM_NO_COMPILE_HELPER="1")
-        # the package as this process imports it, wherever it lies
-        root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        env = child_env(FLEXSIM_NO_COMPILE_HELPER="1")
         try:
             proc = subprocess.Popen([sys.executable, "-c",
                                      "from flexsim.mbs.precompile import compile_rows; compile_rows()"],

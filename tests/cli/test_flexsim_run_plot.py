@@ -120,3 +120,36 @@ def test_run_end_to_end_pendulum(tmp_path, capsys):
     t = res.time
     expected = helpers.PEND_THETA0 * np.cos(2 * np.pi * t / helpers.pendulum_period())
     np.testing.assert_allclose(res.signal("joints.pin.position"), expected, atol=3e-5)
+
+
+def test_the_plot_worker_draws_the_png_the_process_itself_would(fake, tmp_path, capsys):
+    import subprocess
+
+    from cli.plot_worker import PlotWorker
+    from flexsim.plot import plot_signals
+
+    model = helpers.pendulum_model(tmp_path, t_end=0.1)
+    out = tmp_path / "out.h5"
+    assert main(["run", str(model), "-o", str(out)]) == 0  # flexsim run plots through the worker
+    png = out.with_suffix(".png")
+    by_worker = png.read_bytes()
+    assert plot_signals(out, tmp_path / "here.png") == tmp_path / "here.png"
+    assert by_worker == (tmp_path / "here.png").read_bytes()  # same function, same bytes
+    # a worker that dies: the caller draws the PNG itself
+    dead = PlotWorker(subprocess.Popen([sys.executable, "-c", "import sys; sys.exit(2)"],
+                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                       stderr=subprocess.PIPE, text=True))
+    png.unlink()
+    assert dead.plot(out) == png and png.read_bytes() == by_worker
+
+
+def test_the_plot_worker_reports_errors_and_ends_without_a_request(tmp_path):
+    from cli.plot_worker import PlotWorker
+    from flexsim.errors import FlexsimError
+
+    worker = PlotWorker.start()
+    with pytest.raises(FlexsimError, match="missing.h5"):
+        worker.plot(tmp_path / "missing.h5")  # the worker's message, raised in the caller
+    idle = PlotWorker.start()
+    idle.close()  # the run failed early: no request, the worker ends without drawing
+    assert idle.proc.returncode == 0

@@ -1,0 +1,103 @@
+"""The PNG of ``flexsim run`` drawn by a second process that imports matplotlib meanwhile.
+
+Importing matplotlib costs about 0.5 CPU-s, as much as half the integration of the slider
+crank. ``flexsim run`` therefore starts this worker before the run when it will plot:
+the worker imports matplotlib and :mod:`flexsim.plot` on the other core while the model
+integrates, then waits for one JSON line ``{"results": PATH}`` on stdin, draws with
+:func:`flexsim.plot.plot_signals` (the same function, hence the same PNG, written
+atomically) and answers one line, ``{"ok": PNG}`` or ``{"error": MESSAGE}`` (a
+:class:`~flexsim.errors.FlexsimError`'s text, raised again by the caller). End of input
+without a request (the run failed early or was interrupted) ends it without drawing.
+
+If the worker cannot start or dies, the caller draws in its own process as before.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import subprocess
+import sys
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+
+class PlotWorker:
+    """The caller's side: :meth:`start` before the run, :meth:`plot` after it, :meth:`close`."""
+
+    def __init__(self, proc: subprocess.Popen):
+        self.proc = proc
+
+    @classmethod
+    def start(cls) -> PlotWorker | None:
+        from flexsim.mbs.precompile import child_env
+
+        try:
+            proc = subprocess.Popen([sys.executable, "-m", "cli.plot_worker"], env=child_env(),
+                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE, text=True)
+        except OSError as exc:
+            log.debug("no plot worker (%s)", exc)
+            return None
+        return cls(proc)
+
+    def plot(self, results: Path) -> Path:
+        """The PNG of ``results`` (path of the PNG written); drawn here if the worker fails.
+
+        Raises
+        ------
+        FlexsimError
+            What :func:`flexsim.plot.plot_signals` raised in the worker.
+        """
+        from flexsim.errors import FlexsimError
+
+        try:
+            out, err = self.proc.communicate(json.dumps({"results": str(results)}) + "\n")
+            answer = json.loads(out.strip().splitlines()[-1]) if out.strip() else {}
+        except (OSError, ValueError) as exc:
+            answer, err = {}, str(exc)
+        if "ok" in answer:
+            return Path(answer["ok"])
+        if "error" in answer:
+            raise FlexsimError(answer["error"])
+        log.debug("plot worker failed (%s): %s", self.proc.returncode, (err or "")[-2000:])
+        from flexsim.plot import plot_signals
+
+        return plot_signals(results)
+
+    def close(self) -> None:
+        """End the worker if it still runs (no request sent: it exits without drawing)."""
+        if self.proc.poll() is None:
+            try:
+                self.proc.communicate("", timeout=5)
+            except (OSError, ValueError, subprocess.TimeoutExpired):
+                self.proc.kill()
+                self.proc.wait()
+
+
+def main() -> int:
+    """The worker's side (``python -m cli.plot_worker``)."""
+    import signal
+
+    # Ctrl-C reaches the whole process group: the caller decides (it ends the worker)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401  (the point: import now)
+    from matplotlib.figure import Figure  # noqa: F401
+
+    from flexsim.errors import FlexsimError
+    from flexsim.plot import plot_signals
+
+    line = sys.stdin.readline()
+    if not line.strip():
+        return 0
+    try:
+        answer = {"ok": str(plot_signals(json.loads(line)["results"]))}
+    except FlexsimError as exc:
+        answer = {"error": str(exc)}
+    print(json.dumps(answer), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
