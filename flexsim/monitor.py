@@ -190,7 +190,12 @@ class StabilityMonitor:
         lay = self.system.layout
         for b, (P, size, names) in self._nodes.items():
             q = c.q[lay.qoff[b]:lay.qoff[b] + lay.nqb[b]]
-            d = np.linalg.norm((P @ q).reshape(-1, 3), axis=1)
+            v = P @ q
+            # the usual case, cheaply: the largest squared node displacement under the limit
+            # squared (the norms below only for the rare runaway and its message)
+            if float(np.dot(v, v)) <= (RUNAWAY_DEFLECTION * size) ** 2:
+                continue
+            d = np.linalg.norm(v.reshape(-1, 3), axis=1)
             k = int(np.argmax(d))
             if d[k] <= RUNAWAY_DEFLECTION * size:
                 continue

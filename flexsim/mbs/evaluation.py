@@ -135,12 +135,16 @@ class Evaluation:
         self._add(j.ref2[0], G2 * tau if G2 is not None else np.zeros(0))
 
     def _joint_lambda(self, j: Joint) -> np.ndarray:
+        """The joint's multipliers (zeros on dropped rows; read only: may be a view)."""
         s = self.s
+        i = s.joint_index[j.name]
+        r0, r1 = s.row_start[i], s.row_start[i + 1]
+        if self.lam is not None and len(self.lam) == s.nrows:  # every row active
+            return self.lam[r0:r1]
         full = np.zeros(s.nrows)
         if self.lam is not None:
             full[s.active] = self.lam
-        i = s.joint_index[j.name]
-        return full[s.row_start[i]:s.row_start[i + 1]]
+        return full[r0:r1]
 
     def normal_force(self, name: str) -> float:
         """Reaction force [N] of a revolute/prismatic joint perpendicular to its axis."""

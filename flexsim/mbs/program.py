@@ -105,6 +105,7 @@ class ConstraintProgram:
                                        np.concatenate([j.axis, j.u1, j.u2]))
         names = list(self._coord)
         self._cnames = names
+        self._citems = None
         self.CI = np.array([self._coord[n][:3] for n in names], dtype=np.int64).reshape(-1, 3)
         self.CV = np.array([self._coord[n][3] for n in names], dtype=float).reshape(-1, 9)
         self.JI = np.array([[system.row_start[i], system.row_start[i + 1], frame(j.ref1),
@@ -151,16 +152,17 @@ class ConstraintProgram:
             return {}
         raw, rates = jk.joint_coordinates(self.CI, self.CV, self.FI, self.FS, self.FM, c.x, c.R,
                                           c.q, u, self.nv)
+        items = self._citems
+        if items is None:  # (name, joint, is an angle) per coordinate, once
+            joints, index = self.system.joints, self.system.joint_index
+            items = self._citems = [(name, joints[index[name]], bool(self.CI[k, 0] == jk.ANGLE))
+                                    for k, name in enumerate(self._cnames)]
         out = {}
-        joints = self.system.joints
-        index = self.system.joint_index
-        for k, name in enumerate(self._cnames):
-            j = joints[index[name]]
-            val = float(raw[k])
-            if self.CI[k, 0] == jk.ANGLE:
+        for (name, j, angle), val, rate in zip(items, raw.tolist(), rates.tolist()):
+            if angle:
                 val = j._unwrap(0, val)
                 j.last0 = val
-            out[name] = (val, float(rates[k]))
+            out[name] = (val, rate)
         return out
 
     def has_coordinate(self, name: str) -> bool:
