@@ -160,6 +160,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before", help="git revision to measure beside this checkout")
     ap.add_argument("--repeats", type=int, default=3, help="warm runs per tree (default 3)")
+    ap.add_argument("--tree", type=Path, default=ROOT,
+                    help="source tree measured as 'after' (default: this checkout), e.g. a "
+                         "`git archive` export, so that editing the checkout cannot disturb a run")
     ap.add_argument("--stages", nargs=2, metavar=("MODEL", "OUT"), help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.stages:
@@ -172,7 +175,7 @@ def main(argv=None) -> int:
         if a.before:
             src = export(a.before, work / "before")
             results["before"] = measure(src, a.repeats, work, "before")
-        results["after"] = measure(ROOT, a.repeats, work, "after")
+        results["after"] = measure(a.tree.resolve(), a.repeats, work, "after")
     cols = list(results)
     print("| what | " + " | ".join(cols) + (" | ratio |" if len(cols) == 2 else " |"))
     print("|---" * (len(cols) + 1 + (len(cols) == 2)) + "|")
