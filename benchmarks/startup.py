@@ -106,29 +106,45 @@ def stages(model: str, out: str) -> dict:
     return d
 
 
-def measure(src: Path, repeats: int, work: Path, label: str) -> dict:
-    """Cold, warm and stage numbers of the source tree ``src``."""
-    cache = work / f"numba-{label}"
+def measure(trees: dict[str, Path], repeats: int, work: Path) -> dict[str, dict]:
+    """Cold, warm and stage numbers of each source tree (label -> tree), the warm runs
+    interleaved (tree after tree in each repetition) so that a load changing over the
+    minutes of the benchmark falls on all trees alike."""
     run = ["-m", "cli.flexsim", "run", MODEL]
-    cold_wall, cold_cpu, _ = _child(run + ["-o", str(work / f"{label}-cold.h5")], src, cache)
-    warm = [_child(run + ["-o", str(work / f"{label}-warm{k}.h5")], src, cache) for k in range(repeats)]
-    integ = [_stats_cpu(work / f"{label}-warm{k}.h5") for k in range(repeats)]
-    helps = [_child(["-m", "cli.flexsim", "--help"], src, cache) for _ in range(repeats)]
-    st = []
+    raw: dict[str, dict] = {label: {"warm": [], "integ": [], "helps": [], "st": []} for label in trees}
+    for label, src in trees.items():
+        cache = work / f"numba-{label}"
+        r = raw[label]
+        r["cold_wall"], r["cold_cpu"], _ = _child(run + ["-o", str(work / f"{label}-cold.h5")], src, cache)
+        # the first run's helper process (flexsim/mbs/precompile.py) alone, on an empty cache: its
+        # CPU time is the part of the cold CPU that a second core takes off the wall time
+        r["helper_cpu"] = None
+        if (src / "flexsim" / "mbs" / "precompile.py").is_file():
+            code = "from flexsim.mbs.precompile import compile_rows; compile_rows()"
+            r["helper_cpu"] = _child(["-c", code], src, work / f"numba-{label}-helper")[1]
     for k in range(repeats):
-        _, _, out = _child([str(Path(__file__).resolve()), "--stages", MODEL,
-                            str(work / f"{label}-stages.h5")], src, cache)
-        st.append(json.loads(out.strip().splitlines()[-1]))
-        integ.append((st[-1]["/stats cpu_time"], st[-1]["steps"]))
-    stage = {k: min(s[k] for s in st) for k in st[0]}
-    return dict(cold_wall=cold_wall, cold_cpu=cold_cpu,
-                warm_wall=statistics.median(w for w, _, _ in warm),
-                warm_cpu=statistics.median(c for _, c, _ in warm),
-                warm_cpu_min=min(c for _, c, _ in warm),
-                integ_cpu=min(c for c, _ in integ), integ_cpu_max=max(c for c, _ in integ),
-                steps=integ[0][1], stage=stage,
-                help_wall=statistics.median(w for w, _, _ in helps),
-                help_cpu=statistics.median(c for _, c, _ in helps))
+        for label, src in trees.items():
+            cache, r = work / f"numba-{label}", raw[label]
+            r["warm"].append(_child(run + ["-o", str(work / f"{label}-warm{k}.h5")], src, cache))
+            r["integ"].append(_stats_cpu(work / f"{label}-warm{k}.h5"))
+            r["helps"].append(_child(["-m", "cli.flexsim", "--help"], src, cache))
+            _, _, out = _child([str(Path(__file__).resolve()), "--stages", MODEL,
+                                str(work / f"{label}-stages.h5")], src, cache)
+            r["st"].append(json.loads(out.strip().splitlines()[-1]))
+            r["integ"].append((r["st"][-1]["/stats cpu_time"], r["st"][-1]["steps"]))
+    results = {}
+    for label, r in raw.items():
+        st, warm, integ, helps = r["st"], r["warm"], r["integ"], r["helps"]
+        results[label] = dict(
+            cold_wall=r["cold_wall"], cold_cpu=r["cold_cpu"], helper_cpu=r["helper_cpu"],
+            warm_wall=statistics.median(w for w, _, _ in warm),
+            warm_cpu=statistics.median(c for _, c, _ in warm),
+            warm_cpu_min=min(c for _, c, _ in warm),
+            integ_cpu=min(c for c, _ in integ), integ_cpu_max=max(c for c, _ in integ),
+            steps=integ[0][1], stage={key: min(s[key] for s in st) for key in st[0]},
+            help_wall=statistics.median(w for w, _, _ in helps),
+            help_cpu=statistics.median(c for _, c, _ in helps))
+    return results
 
 
 def export(rev: str, dest: Path) -> Path:
@@ -146,7 +162,11 @@ def rows(r: dict) -> list[tuple[str, str]]:
     return [
         ("first `flexsim run` of the slider crank, empty numba cache",
          f"{r['cold_wall']:.1f} s wall, {r['cold_cpu']:.1f} CPU-s, "
-         f"{r['cold_cpu'] - r['warm_cpu']:.1f} CPU-s of it compiling"),
+         f"{r['cold_cpu'] - r['warm_cpu']:.1f} CPU-s of it compiling"
+         + ("" if r.get("helper_cpu") is None else
+            f"; of the CPU-s {r['helper_cpu']:.1f} in the helper process, "
+            f"{r['cold_cpu'] - r['helper_cpu']:.1f} in the run's own (the longer of the two is "
+            "the wall time of an idle 2-core machine)")),
         ("the same run warm (median)",
          f"{r['warm_wall']:.2f} s wall, {r['warm_cpu']:.2f} CPU-s (stages, CPU-s: {split})"),
         ("slider crank integration, `/stats` cpu_time (best, worst)",
@@ -171,11 +191,9 @@ def main(argv=None) -> int:
     print(f"Machine: {machine()}\n")
     with tempfile.TemporaryDirectory(prefix="flexsim-startup-") as tmp:
         work = Path(tmp)
-        results = {}
-        if a.before:
-            src = export(a.before, work / "before")
-            results["before"] = measure(src, a.repeats, work, "before")
-        results["after"] = measure(a.tree.resolve(), a.repeats, work, "after")
+        trees = {"before": export(a.before, work / "before")} if a.before else {}
+        trees["after"] = a.tree.resolve()
+        results = measure(trees, a.repeats, work)
     cols = list(results)
     print("| what | " + " | ".join(cols) + (" | ratio |" if len(cols) == 2 else " |"))
     print("|---" * (len(cols) + 1 + (len(cols) == 2)) + "|")
