@@ -11,7 +11,8 @@ at all). The machine code is the one the caller would have compiled (same source
 compiler, same CPU), so results are identical bit for bit.
 
 Only when the cache has no entry for ``constraint_rows`` yet (the first run after an
-install, an upgrade or a change of the kernels' sources); a warm cache starts no process.
+install, an upgrade or a change of the kernels' sources) and a second core is free (see
+:func:`wanted`); a warm cache starts no process.
 If the helper cannot start or fails, the caller compiles the kernel itself as before
 (logged at DEBUG): the helper can only save time, never change a result.
 
@@ -52,6 +53,22 @@ def child_env(**extra: str) -> dict[str, str]:
     return env
 
 
+def wanted() -> bool:
+    """Whether to use a helper process: ``FLEXSIM_COMPILE_HELPER`` = ``1`` always, ``0``
+    never; unset (``auto``): when a second core is free, i.e. the 1-minute load average is
+    below the number of cores minus one (on a busy machine the helper would only add its
+    duplicated work, ~8 CPU-s, to the compile: the kernels both need are compiled twice)."""
+    mode = os.environ.get("FLEXSIM_COMPILE_HELPER", "auto").strip().lower()
+    if mode in ("0", "1"):
+        return mode == "1"
+    cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except (OSError, AttributeError):  # no load average on this platform: assume idle
+        load = 0.0
+    return cores >= 2 and load < cores - 1
+
+
 def rows_cached() -> bool:
     """True if numba's cache folder has an entry for ``constraint_rows`` of these sources
     (or if that cannot be told: then no helper is started)."""
@@ -76,9 +93,9 @@ class Helper:
 
     @classmethod
     def start(cls) -> Helper | None:
-        if os.environ.get("FLEXSIM_NO_COMPILE_HELPER") or rows_cached():
+        if not wanted() or rows_cached():
             return None
-        env = child_env(FLEXSIM_NO_COMPILE_HELPER="1")
+        env = child_env(FLEXSIM_COMPILE_HELPER="0")
         try:
             proc = subprocess.Popen([sys.executable, "-c",
                                      "from flexsim.mbs.precompile import compile_rows; compile_rows()"],

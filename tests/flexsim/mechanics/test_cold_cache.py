@@ -97,7 +97,7 @@ def _compiled_in_process(cache: Path, env_extra=None) -> list[str]:
 @pytest.mark.slow
 def test_the_constraint_kernel_is_compiled_by_the_helper_process_on_an_empty_cache_only(tmp_path):
     cache = tmp_path / "numba-cache"
-    cold = _compiled_in_process(cache)
+    cold = _compiled_in_process(cache, {"FLEXSIM_COMPILE_HELPER": "1"})  # also on a busy machine
     # the caller compiled the body kernel itself and loaded the constraint kernel (with its
     # helpers) that the helper process had put into the cache meanwhile
     assert "body_equations" in cold and "_coordinates" in cold
@@ -120,8 +120,25 @@ def test_a_failed_helper_is_logged_and_leaves_the_compile_to_the_caller(caplog):
 def test_no_helper_with_a_warm_cache_or_when_switched_off(monkeypatch):
     from flexsim.mbs import precompile
 
+    monkeypatch.setenv("FLEXSIM_COMPILE_HELPER", "1")
     monkeypatch.setattr(precompile, "rows_cached", lambda: True)
     assert precompile.Helper.start() is None
     monkeypatch.setattr(precompile, "rows_cached", lambda: False)
-    monkeypatch.setenv("FLEXSIM_NO_COMPILE_HELPER", "1")
+    monkeypatch.setenv("FLEXSIM_COMPILE_HELPER", "0")
     assert precompile.Helper.start() is None
+
+
+def test_the_helper_is_used_only_when_a_second_core_is_free(monkeypatch):
+    from flexsim.mbs import precompile
+
+    monkeypatch.delenv("FLEXSIM_COMPILE_HELPER", raising=False)
+    monkeypatch.setattr(precompile.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(precompile.os, "getloadavg", lambda: (0.3, 0.5, 0.5))
+    assert precompile.wanted()
+    monkeypatch.setattr(precompile.os, "getloadavg", lambda: (1.5, 0.5, 0.5))  # one core busy
+    assert not precompile.wanted()
+    monkeypatch.setattr(precompile.os, "cpu_count", lambda: 1)
+    monkeypatch.setattr(precompile.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    assert not precompile.wanted()
+    monkeypatch.setenv("FLEXSIM_COMPILE_HELPER", "1")
+    assert precompile.wanted()
