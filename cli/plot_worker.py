@@ -7,7 +7,8 @@ integrates, then waits for one JSON line ``{"results": PATH}`` on stdin, draws w
 :func:`flexsim.plot.plot_signals` (the same function, hence the same PNG, written
 atomically) and answers one line, ``{"ok": PNG}`` or ``{"error": MESSAGE}`` (a
 :class:`~flexsim.errors.FlexsimError`'s text, raised again by the caller). End of input
-without a request (the run failed early or was interrupted) ends it without drawing.
+without a request ends it without drawing; the caller kills a worker it will not need
+(the run failed early or was interrupted).
 
 If the worker cannot start or dies, the caller draws in its own process as before.
 """
@@ -67,13 +68,14 @@ class PlotWorker:
         return plot_signals(results)
 
     def close(self) -> None:
-        """End the worker if it still runs (no request sent: it exits without drawing)."""
+        """End the worker if it still runs: no request will come (the run failed early or
+        was interrupted), so its import is of no use; killed, not waited for."""
         if self.proc.poll() is None:
-            try:
-                self.proc.communicate("", timeout=5)
-            except (OSError, ValueError, subprocess.TimeoutExpired):
-                self.proc.kill()
-                self.proc.wait()
+            self.proc.kill()
+            self.proc.wait()
+        for pipe in (self.proc.stdin, self.proc.stdout, self.proc.stderr):
+            if pipe is not None:
+                pipe.close()
 
 
 def main() -> int:

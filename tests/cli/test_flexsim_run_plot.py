@@ -151,5 +151,9 @@ def test_the_plot_worker_reports_errors_and_ends_without_a_request(tmp_path):
     with pytest.raises(FlexsimError, match="missing.h5"):
         worker.plot(tmp_path / "missing.h5")  # the worker's message, raised in the caller
     idle = PlotWorker.start()
-    idle.close()  # the run failed early: no request, the worker ends without drawing
-    assert idle.proc.returncode == 0
+    idle.close()  # the run failed early: no request, the worker is ended (not waited for)
+    assert idle.proc.returncode is not None
+    assert not list(tmp_path.glob("*.png"))
+    # end of input without a request: the worker exits by itself without drawing
+    quiet = PlotWorker.start()
+    assert quiet.proc.communicate("", timeout=600)[0] == "" and quiet.proc.returncode == 0
