@@ -45,6 +45,17 @@ def build_force(spec):
         return Friction(spec.name, spec.joint, spec.coefficient, spec.force, spec.v_reg, spec.radius)
     if kind == "joint_force":
         return JointForce(spec.name, spec.joint, spec.argument, spec.function, spec.period)
+    if kind == "pid":
+        from flexsim.control import PID
+
+        return PID(spec.name, spec.joint, spec.measured_signal, spec.measured_rate, spec.setpoint,
+                   spec.kp, spec.ki, spec.kd, spec.limit, spec.tracking_time, spec.actuator_lag,
+                   spec.derivative_filter)
+    if kind == "python":
+        from flexsim.control import PythonLaw
+
+        return PythonLaw(spec.name, spec.law, spec.path, spec.input_signals, spec.joint,
+                         spec.body, spec.frame, spec.kind, spec.resolved_in)
     if kind in ("force", "torque"):
         return Load(spec.name, kind, spec.body, spec.frame, spec.direction, spec.function,
                     spec.resolved_in)

@@ -31,6 +31,15 @@ Formulas
     position is C3), so a driven rotor spins up without a jerk in the forces.
 ``ConstantSpeed(speed, position=0)``
     f = position + speed * t.
+``Hold(time, values)``
+    Piecewise constant (zero-order hold): f = values[0] for t <= time[1], f = values[i] for
+    time[i] < t <= time[i+1], f = values[-1] after time[-1]; derivatives 0. The value at a
+    break point is that of the interval that ends there (as a co-simulation master holds an
+    input over its communication interval, the interval's end included).
+``Input(name, default)``
+    An external input (an FMU input, see docs/fmu.md): f = the value last set with
+    ``set(value)``, ``default`` until then (``flexsim run`` uses the default); derivatives 0.
+    The one mutable function: its holder (the FMU) changes it between communication points.
 """
 
 from __future__ import annotations
@@ -42,7 +51,7 @@ import numpy as np
 
 __all__ = [
     "TimeFunction", "Constant", "Ramp", "Harmonic", "Table", "SmoothStep", "SmoothStart",
-    "ConstantSpeed",
+    "ConstantSpeed", "Hold", "Input",
 ]
 
 
@@ -165,18 +174,7 @@ class Table(TimeFunction):
     values: np.ndarray
 
     def __post_init__(self):
-        x = np.array(self.time, dtype=float).ravel()
-        y = np.array(self.values, dtype=float).ravel()
-        if x.size < 2 or x.size != y.size:
-            raise ValueError("a table needs at least 2 points and as many values as times")
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-            raise ValueError("table entries must be finite")
-        if np.any(np.diff(x) <= 0.0):
-            raise ValueError("table times must be strictly increasing")
-        x.setflags(write=False)
-        y.setflags(write=False)
-        object.__setattr__(self, "time", x)
-        object.__setattr__(self, "values", y)
+        x, y = _points(self, "table", 2)
         object.__setattr__(self, "_m", _natural_spline_moments(x, y))
 
     def _segments(self, tt):
@@ -221,6 +219,25 @@ class Table(TimeFunction):
         dd = a * m[i] + b * m[i + 1]
         dd = np.where((tt < self.time[0]) | (tt > self.time[-1]), 0.0, dd)
         return _like(t, dd)
+
+
+def _points(fn, what: str, least: int) -> tuple[np.ndarray, np.ndarray]:
+    """Check and freeze the ``time`` / ``values`` of a point-wise function ``fn`` (a table or a
+    hold) in place; returns them."""
+    x = np.array(fn.time, dtype=float).ravel()
+    y = np.array(fn.values, dtype=float).ravel()
+    if x.size < least or x.size != y.size:
+        raise ValueError(f"a {what} needs at least {least} point{'s' if least > 1 else ''} "
+                         "and as many values as times")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise ValueError(f"{what} entries must be finite")
+    if np.any(np.diff(x) <= 0.0):
+        raise ValueError(f"{what} times must be strictly increasing")
+    x.setflags(write=False)
+    y.setflags(write=False)
+    object.__setattr__(fn, "time", x)
+    object.__setattr__(fn, "values", y)
+    return x, y
 
 
 def _natural_spline_moments(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -335,3 +352,58 @@ class ConstantSpeed(TimeFunction):
 
     def second_derivative(self, t):
         return _like(t, 0.0)
+
+
+@dataclass(frozen=True, eq=False)
+class Hold(TimeFunction):
+    """Piecewise constant: ``values[i]`` over ``(time[i], time[i+1]]`` (see module doc).
+
+    Parameters
+    ----------
+    time
+        Strictly increasing break times [s], at least 1.
+    values
+        One value per break time.
+    """
+
+    time: np.ndarray
+    values: np.ndarray
+
+    def __post_init__(self):
+        _points(self, "hold", 1)
+
+    def value(self, t):
+        # interval i = (time[i], time[i+1]]: the number of break times strictly below t, less one
+        i = np.clip(np.searchsorted(self.time, _as_time(t), side="left") - 1, 0, self.time.size - 1)
+        return _like(t, self.values[i])
+
+    def derivative(self, t):
+        return _like(t, 0.0)
+
+    def second_derivative(self, t):
+        return _like(t, 0.0)
+
+
+class Input(TimeFunction):
+    """An external input ``name``: the value last :meth:`set`, ``default`` before (module doc)."""
+
+    def __init__(self, name: str, default: float = 0.0):
+        self.name = str(name)
+        self.default = _finite("default", default)
+        self.current = self.default
+
+    def set(self, value: float) -> None:
+        """Hold ``value`` from now on (until the next call)."""
+        self.current = _finite(f"input {self.name!r}", value)
+
+    def value(self, t):
+        return _like(t, self.current)
+
+    def derivative(self, t):
+        return _like(t, 0.0)
+
+    def second_derivative(self, t):
+        return _like(t, 0.0)
+
+    def __repr__(self) -> str:
+        return f"Input(name={self.name!r}, default={self.default!r})"

@@ -131,6 +131,7 @@ def initial_state(system, t0: float = 0.0, start: str = "initial"):
         unmet = unmet_initial_values(system, t0, c, u)
         if unmet:
             raise SimulationError("; ".join(unmet), t0)
+    system.element_states.reset(system.evaluate(t0, c, u))  # controller states at t0
     system.accept(t0, c, u, every_step=False)
     return c, u, tuple(dropped)
 

@@ -166,6 +166,12 @@ class System:
             f for f in self.forces
             if getattr(type(f), "switching", ForceElement.switching) is not ForceElement.switching)
         hot = {getattr(f, "joint", None) for f in self.forces}
+        hot |= {j for f in self.forces for j in getattr(f, "input_joints", ())}  # signals read
+        from flexsim.control.states import ElementStates
+
+        #: internal states of force elements (controllers), see flexsim.control.states
+        self.element_states = ElementStates(self.forces)
+        self._accepting = tuple(f for f in self.forces if hasattr(f, "accepted"))
         self._angle_joints = [j for j in self.joints if j.angle_dofs]
         self._angle_joints_hot = [j for j in self._angle_joints
                                   if j.drive is not None or j.name in hot]
@@ -278,6 +284,10 @@ class System:
         the others are updated at the output samples (``every_step=False``).
         """
         self.finalize()
+        if self._accepting:
+            ev = self.evaluate(t, c, u)
+            for f in self._accepting:
+                f.accepted(ev)
         joints = self._angle_joints_hot if every_step else self._angle_joints
         if not joints:
             return

@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from flexsim import functions as tf
+
+from . import controls
 from flexsim.errors import FlexsimError, ModelFileError
 
 from .auto_modes import apply_auto_modes, is_auto
@@ -47,7 +49,7 @@ from .spec import (
 
 log = logging.getLogger(__name__)
 
-TOP_KEYS = ("simulation", "world", "bodies", "joints", "forces", "outputs")
+TOP_KEYS = ("simulation", "world", "bodies", "joints", "forces", "outputs", "fmu")
 SIMULATION_KEYS = ("t_end", "integrator", "tolerance", "step", "output_step", "gravity", "start",
                    "max_cpu_time", "second_order", "auto_modes_safety", "options")
 BODY_TYPES = ("rigid", "modal", "beam")
@@ -56,7 +58,7 @@ RIGID_KEYS = COMMON_BODY_KEYS + ("mass", "inertia", "com", "shape")
 MODAL_KEYS = COMMON_BODY_KEYS + ("sid", "modes", "damping", "second_order", "mesh")
 JOINT_KEYS = ("type", "body1", "frame1", "body2", "frame2", "axis", "axis2", "initial", "drive")
 FORCE_TYPES = ("spring_damper", "joint_spring_damper", "bump_stop", "friction", "joint_force", "force",
-               "torque")
+               "torque", "pid", "python")
 #: Relative tolerance of the triangle inequality of principal moments of inertia.
 INERTIA_TOLERANCE = 1e-9
 
@@ -132,11 +134,16 @@ def load_data(data: dict, path: Path, text: str) -> ModelSpec:
     for name in bodies:
         if body_secs.table(name).raw("modes", None) == "auto":
             bodies[name] = apply_auto_modes(bodies[name], body_secs.table(name), sim, joints, forces)
+    forces = controls.resolve_inputs(root, forces, bodies, joints)  # signals read by elements
     outputs = root.table("outputs", {})
     outputs.check_keys(("signals", "plot"))
     signals = parse_signals(outputs, bodies, joints, forces)
     out = OutputSpec(signals=signals, plot=outputs.boolean("plot", False))
-    return ModelSpec(path, text, sim, world, bodies, joints, forces, out)
+    fmu = controls.parse_fmu(root.table("fmu", None), bodies, joints, forces,
+                             sorted(controls.input_functions(forces)))
+    if fmu is not None:
+        controls.check_parameters(root.table("fmu"), data, fmu.parameters)
+    return ModelSpec(path, text, sim, world, bodies, joints, forces, out, fmu)
 
 
 # ---------------------------------------------------------------- simulation
@@ -490,7 +497,7 @@ def parse_function(sec: Section, *, drive: bool) -> tf.TimeFunction:
     unit = "rad or m" if drive else "N or N m"
     level = "position" if drive else "value"
     ftypes = ("constant_speed", "smooth_start", "table", "harmonic", "ramp", "constant") if drive else \
-        ("constant", "ramp", "harmonic", "table", "smooth_start")
+        ("constant", "ramp", "harmonic", "table", "smooth_start", "hold", "input")
     ftype = sec.string("type", choices=ftypes)
     keys = {
         "constant": ("value",),
@@ -499,10 +506,13 @@ def parse_function(sec: Section, *, drive: bool) -> tf.TimeFunction:
         "harmonic": ("amplitude", "frequency", "phase", "offset"),
         "table": ("time", level),
         "smooth_start": ("speed", "ramp_time", "position", "t0") if drive else ("value", "ramp_time", "t0"),
+        "hold": ("time", "value"),
+        "input": ("name", "default"),
     }[ftype]
     required = {"constant": ("value",), "constant_speed": ("speed",), "ramp": ("slope",),
                 "harmonic": ("amplitude", "frequency"), "table": ("time", level),
-                "smooth_start": ("speed" if drive else "value", "ramp_time")}[ftype]
+                "smooth_start": ("speed" if drive else "value", "ramp_time"),
+                "hold": ("time", "value"), "input": ("name",)}[ftype]
     sec.check_keys(("type",) + keys, required=required)
     if ftype == "constant":
         return tf.Constant(sec.number("value", unit=unit))
@@ -514,6 +524,8 @@ def parse_function(sec: Section, *, drive: bool) -> tf.TimeFunction:
     if ftype == "harmonic":
         return tf.Harmonic(sec.number("amplitude", unit=unit), sec.number("frequency", unit="Hz", nonnegative=True),
                            sec.number("phase", 0.0, unit="rad"), sec.number("offset", 0.0, unit=unit))
+    if ftype in ("hold", "input"):
+        return controls.parse_hold_or_input(sec, ftype, unit)
     if ftype == "table":
         time = sec.array("time", shape=(-1,), unit="s", form="a list of times")
         values = sec.array(level, shape=(len(time),), unit=unit, form=f"{len(time)} values (one per time)")
@@ -560,6 +572,11 @@ def parse_force(sec: Section, bodies, world, joints):
         return _friction(sec, name, joints)
     if ftype == "joint_force":
         return _joint_force(sec, name, joints)
+    if ftype == "pid":
+        return controls.parse_pid(sec, name, joints, _joint_ref, parse_function)
+    if ftype == "python":
+        return controls.parse_python_force(sec, name, bodies, world, joints, _joint_ref, _body_ref,
+                                           _frame_ref)
     sec.check_keys(("type", "body", "frame", "direction", "resolved_in", "function"),
                    required=("body", "direction", "function"))
     body = _body_ref(sec, "body", bodies, allow_world=False)

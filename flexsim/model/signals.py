@@ -145,14 +145,16 @@ def _joint_signal(text: str, joint: JointSpec, rest: list[str]) -> SignalSpec:
 def _force_unit(force: ForceSpec, joints: Mapping[str, JointSpec]) -> str:
     if force.type in ("spring_damper", "force"):
         return "N"
-    if force.type == "torque":
+    if force.type == "torque" or getattr(force, "kind", None) == "torque":
         return "N m"
+    if getattr(force, "joint", None) is None:
+        return "N"
     joint = joints[force.joint]
     return "N m" if joint.type == "revolute" else "N"
 
 
 def _force_signal(text: str, force: ForceSpec, rest: list[str], joints) -> SignalSpec:
-    columns = FORCE_VALUE_COLUMNS[force.type]
+    columns = getattr(force, "columns", None) or FORCE_VALUE_COLUMNS[force.type]
     if rest == ["force"] and len(columns) == 1:
         i = 0
     elif len(rest) == 1 and rest[0] in columns and len(columns) > 1:

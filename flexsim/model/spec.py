@@ -68,6 +68,8 @@ FORCE_VALUE_COLUMNS: Mapping[str, tuple[str, ...]] = {
     "joint_force": ("force",),
     "force": ("x", "y", "z"),
     "torque": ("x", "y", "z"),
+    "pid": ("force",),
+    "python": ("force",),  # on a joint; on a body frame x, y, z (PythonForceSpec.columns)
 }
 #: Joint types that accept a ``drive`` (one coordinate, prescribed in time).
 DRIVABLE_JOINTS = ("revolute", "prismatic")
@@ -524,3 +526,73 @@ class ModelSpec:
     joints: Mapping[str, JointSpec]
     forces: Mapping[str, ForceSpec]
     outputs: OutputSpec
+    #: ``[fmu]`` (None: the model has no such table)
+    fmu: "FMUSpec | None" = None
+
+
+@dataclass(frozen=True, eq=False)
+class PIDSpec:
+    """``type = "pid"``: a PID controller on a joint's first coordinate (docs/control.md).
+
+    ``measured`` is the signal string (default ``joints.<joint>.position``), resolved into
+    ``measured_signal`` once the model is complete; gains kp [N m / unit], ki [N m / (unit s)],
+    kd [N m s / unit] (N for a prismatic joint); ``limit`` [N m or N]; ``tracking_time``,
+    ``actuator_lag``, ``derivative_filter`` [s]; None where not given.
+    """
+
+    name: str
+    joint: str
+    measured: str
+    setpoint: "TimeFunction"
+    kp: float
+    ki: float = 0.0
+    kd: float = 0.0
+    limit: float | None = None
+    tracking_time: float | None = None
+    actuator_lag: float | None = None
+    derivative_filter: float | None = None
+    measured_signal: "SignalSpec | None" = None
+    measured_rate: "SignalSpec | None" = None
+    type = "pid"
+
+
+@dataclass(frozen=True, eq=False)
+class PythonForceSpec:
+    """``type = "python"``: ``function(t, values)`` with ``values`` the ``inputs`` signals.
+
+    On ``joint`` (its first coordinate) or on ``body``/``frame`` as a ``kind`` = "force" [N]
+    or "torque" [N m] 3-vector in ``resolved_in`` axes. ``law`` is the loaded callable (key
+    ``function``), ``path`` its ``module:name``; ``input_signals`` the resolved ``inputs``.
+    """
+
+    name: str
+    path: str
+    law: object
+    inputs: tuple[str, ...]
+    joint: str | None = None
+    body: str | None = None
+    frame: str = "origin"
+    kind: str = "force"
+    resolved_in: str = "world"
+    input_signals: tuple = ()
+    type = "python"
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Columns of ``/forces/<name>/value``: one on a joint, x, y, z on a body frame."""
+        return ("force",) if self.joint is not None else ("x", "y", "z")
+
+
+@dataclass(frozen=True, eq=False)
+class FMUSpec:
+    """``[fmu]``: what an exported FMU exposes (docs/fmu.md).
+
+    ``outputs``: signal strings (resolved: ``output_signals``); ``inputs``: the names of the
+    model's ``input`` functions exposed as FMU inputs (default: all of them); ``parameters``:
+    dotted model keys of plain numbers exposed as FMU parameters.
+    """
+
+    outputs: tuple[str, ...] = ()
+    inputs: tuple[str, ...] | None = None
+    parameters: tuple[str, ...] = ()
+    output_signals: tuple = ()

@@ -146,6 +146,7 @@ class GenAlpha(Integrator):
         u = u0 + h * ((1.0 - gamma) * a0 + gamma * a)
         lam = lam0.copy()
         iw2 = 1.0 / (nv * self._weights(c0) ** 2)
+        s.element_states.begin_step(s, t1 - h, c0, u0, h)  # controller states (z)
         prev = None
         A = np.zeros((nv + nc, nv + nc))
         for it in range(self.max_newton):
@@ -199,6 +200,7 @@ class GenAlpha(Integrator):
                 self._vres = float(np.abs(B @ u + phit).max()) if nc else 0.0
                 self._last = (M, B, phit)
                 self._delta = delta
+                s.element_states.end_step(s, t1, c, u)
                 return c, u, ud, a, lam, it + 1
             if prev is not None and norm > 2.0 * prev and norm > 1e-3:
                 self.theta = 1.0
@@ -225,6 +227,8 @@ class GenAlpha(Integrator):
 
     def _error(self, h, ud0, ud1, c1):
         e = h * h * abs(self.beta - 1.0 / 6.0) * (ud1 - ud0)
+        if self.system.element_states.n:
+            return _with_element_states(self, h, e, c1)
         return float(np.sqrt(np.mean((e / self._weights(c1)) ** 2))) if e.size else 0.0
 
     # ------------------------------------------------------------------- run
@@ -258,6 +262,7 @@ class GenAlpha(Integrator):
             try:
                 c1, u1, ud1, a1, lam1, nit = self._newton(t + h_try, h_try, c, u, ud, a, lam)
             except _NewtonFailure as exc:
+                s.element_states.abort_step()
                 last_reason = str(exc)
                 self.counters.rejected_steps += 1
                 if not self.jac_fresh:
@@ -294,6 +299,7 @@ class GenAlpha(Integrator):
                                             lam1, on_sample)
             t, c, u, ud, a, lam = t + h_try, c1, u1, ud1, a1, lam1
             self.counters.steps += 1
+            s.element_states.accept()
             s.accept(t, c, u)
             if self.adaptive:
                 # PI step-size control (Gustafsson): the estimate of index-3 gen-alpha is
@@ -413,3 +419,11 @@ def _hint(reason: str) -> str:
     if "Newton" in reason or "singular" in reason:
         return " (the mechanism may lock up or pass a singular position)"
     return ""
+
+
+def _with_element_states(integ, h, e, c1) -> float:
+    """The weighted RMS error of a step with the force elements' states folded in
+    (flexsim.control.states: their estimate and weights)."""
+    sq, n = integ.system.element_states.error(h, integ.tol)
+    total = float(np.sum((e / integ._weights(c1)) ** 2)) + sq
+    return float(np.sqrt(total / max(e.size + n, 1)))

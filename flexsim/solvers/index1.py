@@ -148,16 +148,21 @@ class Index1Problem:
         self.i_p = slice(3 * nb, 7 * nb)
         self.i_q = slice(7 * nb, 7 * nb + lay.nq)
         self.i_u = slice(7 * nb + lay.nq, 7 * nb + lay.nq + lay.nv)
+        # states of force elements (controllers) at the end of y, flexsim.control.states
+        self.zs = system.element_states
+        self.i_z = slice(self.i_u.stop, self.i_u.stop + self.zs.n)
         self.lam = np.zeros(system.nc)
         self.passes = FRICTION_PASSES
         self.cnt = counters
 
     def pack(self, c: Config, u: np.ndarray) -> np.ndarray:
         p = np.array([matrix_to_quat(R) for R in c.R]).ravel()
-        return np.concatenate([c.x.ravel(), p, c.q, u])
+        return np.concatenate([c.x.ravel(), p, c.q, u, self.zs.z])
 
     def unpack(self, y: np.ndarray):
         nb = self.nb
+        if self.zs.n:
+            self.zs.z = y[self.i_z].copy()  # every evaluation of this state reads these
         c = Config(y[self.i_x].reshape(nb, 3).copy(), quat_to_matrix(y[self.i_p].reshape(nb, 4)),
                    y[self.i_q].copy())
         return c, y[self.i_u].copy()
@@ -215,7 +220,8 @@ class Index1Problem:
                              pw * wx + py * wz - pz * wy,
                              pw * wy + pz * wx - px * wz,
                              pw * wz + px * wy - py * wx], axis=1)
-        return np.concatenate([u[lay.ix_x], pd.ravel(), u[lay.ix_q], ud])
+        zd = self.zs.rates(self.s.evaluate(t, c, u)) if self.zs.n else self.zs.z
+        return np.concatenate([u[lay.ix_x], pd.ravel(), u[lay.ix_q], ud, zd])
 
     def project(self, t, y, tol=1e-12, maxit=10):
         """Positions onto Phi = 0, velocities onto B u + Phi_t = 0 (minimum-norm)."""
