@@ -13,6 +13,7 @@ SUBCOMMANDS = {
     "beam-sid": ("cli.flexsim_beam_sid", "write the SID of a beam body of a model"),
     "animate": ("cli.flexsim_animate", "animate a results file (PVD, GLB, OBJ)"),
     "study": ("cli.flexsim_study", "speed/accuracy studies: precision, stability, modes"),
+    "fmu": ("cli.flexsim_fmu", "export a model as an FMI 2.0 co-simulation FMU"),
 }
 
 
