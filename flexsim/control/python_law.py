@@ -114,6 +114,8 @@ class PythonLaw(ForceElement):
                                    f"{type(exc).__name__}: {exc}") from None
         self.fn = function
         self._accept = getattr(function, "accept", None)
+        #: whether System.accept must call :meth:`accepted` (the object has an accept method)
+        self.wants_accept = callable(self._accept)
         self.reader = InputReader(inputs)
         self.input_joints = self.reader.joints
         self.uses_lambda = self.reader.uses_lambda

@@ -171,7 +171,7 @@ class System:
 
         #: internal states of force elements (controllers), see flexsim.control.states
         self.element_states = ElementStates(self.forces)
-        self._accepting = tuple(f for f in self.forces if hasattr(f, "accepted"))
+        self._accepting = tuple(f for f in self.forces if getattr(f, "wants_accept", False))
         self._angle_joints = [j for j in self.joints if j.angle_dofs]
         self._angle_joints_hot = [j for j in self._angle_joints
                                   if j.drive is not None or j.name in hot]
