@@ -40,6 +40,10 @@ Formulas
     An external input (an FMU input, see docs/fmu.md): f = the value last set with
     ``set(value)``, ``default`` until then (``flexsim run`` uses the default); derivatives 0.
     The one mutable function: its holder (the FMU) changes it between communication points.
+
+Both have ``jumps_at(t, tol)``: whether the value jumps at the sample time t (a hold's break
+within tol, an input set since the last call); gen-alpha and rk45 restart there
+(``flexsim.control.states.held_input_jump``).
 """
 
 from __future__ import annotations
@@ -372,6 +376,11 @@ class Hold(TimeFunction):
     def __post_init__(self):
         _points(self, "hold", 1)
 
+    def jumps_at(self, t: float, tol: float) -> bool:
+        """Whether a break time within ``tol`` of ``t`` changes the value."""
+        i = np.flatnonzero(np.abs(self.time[1:] - t) <= tol)
+        return bool(np.any(self.values[i + 1] != self.values[i]))
+
     def value(self, t):
         # interval i = (time[i], time[i+1]]: the number of break times strictly below t, less one
         i = np.clip(np.searchsorted(self.time, _as_time(t), side="left") - 1, 0, self.time.size - 1)
@@ -394,7 +403,16 @@ class Input(TimeFunction):
 
     def set(self, value: float) -> None:
         """Hold ``value`` from now on (until the next call)."""
-        self.current = _finite(f"input {self.name!r}", value)
+        value = _finite(f"input {self.name!r}", value)
+        self._changed = self._changed or value != self.current
+        self.current = value
+
+    _changed = False
+
+    def jumps_at(self, t: float, tol: float) -> bool:
+        """Whether the value changed since the last call (the holder sets it between steps)."""
+        changed, self._changed = self._changed, False
+        return changed
 
     def value(self, t):
         return _like(t, self.current)

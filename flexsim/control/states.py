@@ -152,3 +152,34 @@ class ElementStates:
         if self._trial is not None:
             self.z, self.zd = self._trial
             self._trial = None
+
+
+#: a held input's jump is taken at the sample time t_k it falls on when the break lies within
+#: JUMP_TOL (1 + |t|) of it; the state just after the jump is evaluated at t_k + 2 JUMP_TOL (1 + |t|)
+JUMP_TOL = 1e-8
+
+
+def held_input_jump(system, t: float) -> bool:
+    """Whether a ``hold`` or ``input`` time function of a load or a PID setpoint jumps at the
+    sample time ``t`` (an FMU input set at this communication point, a hold's break)."""
+    tol = JUMP_TOL * (1.0 + abs(t))
+    jumped = False
+    for f in system.forces:
+        for attr in ("fun", "setpoint"):
+            fn = getattr(f, attr, None) if getattr(f, "kind_name", "") != "joint_force" else None
+            if fn is not None and hasattr(fn, "jumps_at") and fn.jumps_at(t, tol):
+                jumped = True  # (no early exit: every input's change flag is consumed)
+    return jumped
+
+
+def restart_after_jump(system, t, c, u, lam):
+    """``(u', lam)`` just after a held input jumped at ``t`` (evaluated at ``t + 2 tol``, where
+    every jumped function has its new value) and the element states' rates likewise; the
+    integrator restarts from them as after a located switch."""
+    from flexsim.solvers.initial import accelerations
+
+    t_after = t + 2.0 * JUMP_TOL * (1.0 + abs(t))
+    states = system.element_states
+    if states.n:
+        states.zd = states.rates(system.evaluate(t_after, c, u))
+    return accelerations(system, t_after, c, u, lam)

@@ -112,6 +112,9 @@ class CoSimulation:
         if t_stop is not None and t_stop > 0.0:
             settings = dataclasses.replace(settings, t_end=float(t_stop))
         self.t_end = float(settings.t_end)
+        for fns in self._inputs.values():  # values set before the start are no jump
+            for fn in fns:
+                fn.jumps_at(0.0, 0.0)
         system = build_system(self.spec)
         self._thread = threading.Thread(target=self._work, args=(system, settings),
                                         name="flexsim-fmu", daemon=True)

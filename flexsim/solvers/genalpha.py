@@ -46,6 +46,7 @@ from flexsim.errors import SimulationError
 
 from .base import Integrator, register, state_finite
 from .initial import residual_jacobian
+from ..control.states import held_input_jump, restart_after_jump
 
 log = logging.getLogger(__name__)
 
@@ -333,6 +334,12 @@ class GenAlpha(Integrator):
             if hit and not self.dense:
                 on_sample(t, c, u, lam)
                 k_out += 1
+                if held_input_jump(s, t):  # a held input (FMU, hold) jumps here: restart
+                    ud, lam = restart_after_jump(s, t, c, u, lam)
+                    a = ud.copy()
+                    self._prev_acc = None
+                    self.K = None
+                    self._err_prev = 1.0
             elif self.dense and hit:
                 on_sample(t, c, u, lam)  # t = the last output time
                 k_out = len(touts)

@@ -47,6 +47,7 @@ import numpy as np
 from flexsim.errors import SimulationError
 
 from .base import Integrator, kkt_solve, register
+from ..control.states import JUMP_TOL, held_input_jump
 from ..mbs.kinematics import Config
 
 log = logging.getLogger(__name__)
@@ -343,6 +344,8 @@ class RK45Index1(Integrator):
             c, u = prob.unpack(y)
             _, lam = prob.accelerations(t, c, u)
             on_sample(t, c, u, lam)
+            if held_input_jump(self.system, t):  # a held input jumps here: fresh first stage
+                k1 = prob.rhs(t + 2.0 * JUMP_TOL * (1.0 + abs(t)), y)
         return self.counters
 
 

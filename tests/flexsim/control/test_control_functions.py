@@ -54,12 +54,14 @@ def test_flexsim_run_uses_the_input_default(tmp_path):
 
 def test_hold_torque_in_a_model(tmp_path):
     """1 N m up to t = 0.5 s, then 0: th = t^2, then 0.25 + 1.0 (t - 0.5) (free motion).
-    The output step 0.01 s puts a step end on the break. Radau restarts its stages every step,
-    so the jump costs it nothing but its tolerance (measured 5e-7 rad, bound 1e-5); gen-alpha
-    carries the old acceleration across the jump (first-order error, measured 6.5e-4 rad,
-    documented in docs/control.md), so the bound there only checks the jump is applied."""
+    The output step 0.01 s puts a step end on the break. gen-alpha and rk45 restart at a held
+    input's jump on a sample (accelerations of the new value): exact but for round-off
+    (measured 3e-16 and 3e-15 rad; without the restart gen-alpha was off by 6.5e-4 rad);
+    radau and bdf step across the break under their error control (measured 5e-7, 1.9e-6 rad).
+    Bounds 1e-9 rad and 1e-5 rad."""
     f = '{ type = "hold", time = [0.0, 0.5], value = [1.0, 0.0] }'
-    for integrator, bound in (("radau-index1", 1e-5), ("gen-alpha", 2e-3)):
+    for integrator, bound in (("gen-alpha", 1e-9), ("rk45-index1", 1e-9), ("radau-index1", 1e-5),
+                              ("bdf-index1", 1e-5)):
         path = arm_model(tmp_path, TORQUE.format(function=f), t_end=1.0, integrator=integrator)
         res = flexsim.load(path).run(None)
         t = res.results.time
