@@ -14,6 +14,7 @@ round-off: required <= 1e-6 of each output's range, the issue's criterion.
 from __future__ import annotations
 
 import sys
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -169,3 +170,63 @@ def test_integrator_must_end_steps_on_communication_points(tmp_path):
     with pytest.raises(ModelFileError, match=r"simulation\.integrator.*one of gen-alpha, "
                                              r"gen-alpha-fixed, rk45-index1, got 'radau-index1'"):
         build_fmu(_fmu_model(tmp_path, "radau-index1"), tmp_path / "arm.fmu")
+
+
+SHARED_SID = Path(__file__).resolve().parents[3] / ".." / "shared" / "sid_examples" / "example.sid_fem"
+
+FREE_ROD = """
+[simulation]
+t_end = 0.1
+integrator = "gen-alpha"
+tolerance = 1e-7
+output_step = 0.01
+
+[bodies.rod]
+type = "modal"
+sid = "../sids/rod.sid_fem"
+
+[joints.pin]
+type = "revolute"
+body1 = "world"
+body2 = "rod"
+axis = [0.0, 0.0, 1.0]
+
+[forces.law]
+type = "python"
+function = "laws:push"
+inputs = ["joints.pin.velocity"]
+joint = "pin"
+
+[outputs]
+signals = ["joints.pin.position", "bodies.rod.q.1"]
+
+[fmu]
+outputs = ["joints.pin.position", "bodies.rod.q.1"]
+"""
+
+
+def test_fmu_packs_sid_file_and_law_module(tmp_path):
+    """A modal body's SID file outside the model directory and a force-law module beside the
+    model are packed: the FMU runs after both directories are gone, and its outputs equal
+    those of flexsim run (no inputs: the same run)."""
+    if not SHARED_SID.is_file():
+        pytest.skip("../shared/sid_examples not available")
+    src = tmp_path / "src"
+    (src / "model").mkdir(parents=True)
+    (src / "sids").mkdir()
+    shutil.copy(SHARED_SID, src / "sids" / "rod.sid_fem")
+    (src / "model" / "laws.py").write_text("def push(t, values):\n    return 1e3 - 10.0 * values[0]\n")
+    model = src / "model" / "rod.toml"
+    model.write_text(FREE_ROD)
+    run = flexsim.load(model).run(None)
+    assert run.status == "ok", run.message
+    from flexsim.fmu.export import build_fmu
+
+    fmu = build_fmu(model, tmp_path / "rod.fmu")
+    shutil.rmtree(src)
+    res = fmpy.simulate_fmu(str(fmu), stop_time=0.1, output_interval=0.01,
+                            output=["joints.pin.position", "bodies.rod.q.1"])
+    for name in ("joints.pin.position", "bodies.rod.q.1"):
+        ref = run.results.signal(name)
+        assert np.ptp(ref) > 0.0  # it moves and deforms
+        assert np.abs(res[name] - ref).max() <= 1e-6 * np.ptp(ref), name
