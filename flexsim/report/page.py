@@ -1,0 +1,220 @@
+"""One self-contained HTML page: plotly.js inlined, figures, tables, a probe for tests.
+
+The page never fetches anything: plotly.js (shipped inside the ``plotly`` Python package)
+is inlined in ``<head>``, data travel in ``<script type="application/json">`` blocks, and
+no element has a ``src`` or ``href`` pointing elsewhere.
+
+A small script placed before plotly.js records every uncaught error and every
+``console.error`` call; once all figures are drawn (the promises of ``Plotly.newPlot``),
+it writes into ``<body>`` the data attributes ``data-ready="1"``, ``data-plots`` (figures
+drawn), ``data-errors`` (errors seen, the texts in ``#flexsim-errors``), ``data-resources``
+(resource requests the browser made, from the Resource Timing API), ``data-load-ms``
+(milliseconds from navigation start to everything drawn) and whatever the page's own
+scripts add (the 3D view adds ``data-frames``). A headless browser's ``--dump-dom``
+shows them; ``tests/flexsim/test_report_browser.py`` and ``benchmarks/report.py`` read them.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import logging
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from flexsim.errors import FlexsimError
+
+log = logging.getLogger(__name__)
+
+#: First bytes of every page written here: an existing file at the output must start so.
+HTML_SIGNATURE = b"<!DOCTYPE html>"
+
+_PROBE = """
+window.flexsimProbe = {errors: [], pending: [], extra: {}};
+window.addEventListener('error', function (e) {
+  window.flexsimProbe.errors.push(String(e.message || e.type) + ' @' + (e.filename || '') + ':' + (e.lineno || ''));
+}, true);
+window.addEventListener('unhandledrejection', function (e) {
+  window.flexsimProbe.errors.push('unhandled rejection: ' + String(e.reason));
+});
+(function () {
+  var orig = console.error;
+  console.error = function () {
+    window.flexsimProbe.errors.push(Array.prototype.map.call(arguments, String).join(' '));
+    return orig.apply(console, arguments);
+  };
+})();
+"""
+
+_FINISH = """
+(function () {
+  var probe = window.flexsimProbe;
+  var blocks = document.querySelectorAll('script.flexsim-figure');
+  blocks.forEach(function (block) {
+    var fig = JSON.parse(block.textContent);
+    var div = document.getElementById(block.dataset.target);
+    var config = {responsive: true, displaylogo: false};
+    probe.pending.push(Plotly.newPlot(div, fig.data, fig.layout || {}, config));
+  });
+  Promise.all(probe.pending).then(function () {
+    var body = document.body;
+    body.dataset.plots = String(blocks.length);
+    Object.keys(probe.extra).forEach(function (k) { body.dataset[k] = String(probe.extra[k]); });
+    body.dataset.resources = String(performance.getEntriesByType('resource').length);
+    body.dataset.errors = String(probe.errors.length);
+    document.getElementById('flexsim-errors').textContent = probe.errors.join('\\n');
+    body.dataset.loadMs = String(Math.round(performance.now()));
+    body.dataset.ready = '1';
+  }, function (err) {
+    probe.errors.push('figure failed: ' + String(err));
+    document.body.dataset.errors = String(probe.errors.length);
+    document.getElementById('flexsim-errors').textContent = probe.errors.join('\\n');
+    document.body.dataset.ready = '1';
+  });
+})();
+"""
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; margin: 1.2em 2em; color: #222; background: #fff; }
+h1 { font-size: 1.4em; } h2 { font-size: 1.15em; margin-top: 1.6em; border-bottom: 1px solid #ccc; }
+h3 { font-size: 1em; margin-bottom: 0.2em; }
+table { border-collapse: collapse; margin: 0.4em 0 1em 0; font-size: 0.9em; }
+td, th { border: 1px solid #ccc; padding: 2px 8px; text-align: left; }
+th { background: #f2f2f2; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
+.failed { background: #fde2dd; border: 1px solid #d9534f; padding: 0.5em 1em; }
+.note { color: #666; font-size: 0.85em; }
+.controls { margin: 0.3em 0; } .controls > * { margin-right: 0.8em; vertical-align: middle; }
+pre { background: #f6f6f6; padding: 0.5em; overflow-x: auto; font-size: 0.8em; }
+#flexsim-errors { display: none; }
+"""
+
+
+def plotly_js() -> str:
+    """The plotly.js bundle shipped inside the ``plotly`` package (about 4.8 MB).
+
+    Raises
+    ------
+    FlexsimError
+        If plotly is not installed (it is a dependency of flexsim; the rest of flexsim
+        works without it).
+    """
+    try:
+        from plotly.offline import get_plotlyjs
+    except ImportError:
+        raise FlexsimError("HTML reports need the 'plotly' package (pip install plotly); "
+                           "it ships the plotly.js the page inlines") from None
+    return get_plotlyjs()
+
+
+def esc(text: Any) -> str:
+    """``text`` escaped for HTML."""
+    return html.escape(str(text), quote=True)
+
+
+def json_for_script(data: Any) -> str:
+    """JSON safe to put inside ``<script type="application/json">`` (no ``</``)."""
+    return json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+
+
+def b64_array(array: np.ndarray, dtype: str = "float32") -> str:
+    """A numeric array as base64 of its little-endian bytes (read in JS as a typed array)."""
+    return base64.b64encode(np.ascontiguousarray(array, dtype=np.dtype(dtype).newbyteorder("<")).tobytes()
+                            ).decode("ascii")
+
+
+def typed(array: np.ndarray, dtype: str = "float32") -> dict[str, str]:
+    """A numeric array in plotly.js's typed-array form ``{"dtype", "bdata"}`` (base64).
+
+    Non-finite values become NaN (a gap in a line), which JSON could not carry.
+    """
+    codes = {"float32": "f4", "float64": "f8", "int32": "i4", "uint32": "u4"}
+    if dtype not in codes:
+        raise FlexsimError(f"typed arrays of the page are {', '.join(codes)}, not {dtype}")
+    return {"dtype": codes[dtype], "bdata": b64_array(array, dtype)}
+
+
+def figure_block(fig: dict[str, Any], div_id: str, height: int = 360) -> str:
+    """A plotly figure as a ``<div>`` plus its JSON, drawn by the page's finishing script.
+
+    Parameters
+    ----------
+    fig
+        A dict with ``data`` (traces; arrays as :func:`typed`) and ``layout``, the
+        structure of plotly.js's ``Plotly.newPlot``.
+    div_id
+        Id of the figure's ``<div>`` (unique in the page).
+    height
+        Height [px] of the ``<div>``.
+    """
+    text = json_for_script(fig)
+    return (f'<div id="{esc(div_id)}" class="flexsim-plot" style="height:{int(height)}px"></div>\n'
+            f'<script type="application/json" class="flexsim-figure" data-target="{esc(div_id)}">'
+            f"{text}</script>\n")
+
+
+def table(rows: Iterable[Sequence[Any]], headers: Sequence[str] = (), numeric: Sequence[bool] = ()) -> str:
+    """An HTML table (no header row without ``headers``); ``numeric`` columns are right-aligned."""
+    rows = [list(r) for r in rows]
+    width = max([len(headers)] + [len(r) for r in rows])
+    numeric = list(numeric) + [False] * (width - len(numeric))
+    out = ["<table>"]
+    if headers:
+        out.append("<tr>" + "".join(f"<th>{esc(h)}</th>" for h in headers) + "</tr>")
+    for row in rows:
+        out.append("<tr>" + "".join(f'<td class="num">{esc(c)}</td>' if numeric[i] else f"<td>{esc(c)}</td>"
+                                    for i, c in enumerate(row)) + "</tr>")
+    out.append("</table>")
+    return "\n".join(out) + "\n"
+
+
+def page(title: str, body: str, scripts: Sequence[str] = ()) -> str:
+    """The whole page: probe, plotly.js, style, ``body`` and the finishing script.
+
+    Parameters
+    ----------
+    title
+        The page title (``<title>`` and nothing else).
+    body
+        HTML of the content (figures from :func:`figure_block`, tables, text).
+    scripts
+        Further inline scripts, run after the content is parsed and before the figures are
+        drawn (the 3D viewer).
+    """
+    parts = [
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">",
+        f"<title>{esc(title)}</title>",
+        f"<style>{_STYLE}</style>",
+        f"<script>{_PROBE}</script>",
+        f"<script>{plotly_js()}</script>",
+        "</head><body>",
+        body,
+        '<pre id="flexsim-errors"></pre>',
+    ]
+    parts += [f"<script>{s}</script>" for s in scripts]
+    parts.append(f"<script>{_FINISH}</script>")
+    parts.append("</body></html>\n")
+    return "\n".join(parts)
+
+
+def check_html_output(path: str | Path, inputs=()) -> Path:
+    """The output rule for a page: ends in ``.html``, is no input, an existing file there is a page
+    (``fembs_py.sid.io.check_output_path`` through :func:`flexsim.results.check_output_path`)."""
+    from flexsim.results import check_output_path
+
+    return check_output_path(path, "HTML report (.html)", inputs=inputs, suffixes=(".html", ".htm"),
+                             signature=HTML_SIGNATURE, make_parents=True)
+
+
+def write_page(path: str | Path, text: str) -> Path:
+    """Write a page atomically (temporary name beside it, then rename)."""
+    from fembs_py.sid.io import atomic_output
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_output(path, suffix=".html") as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    log.info("wrote %s (%.1f MB)", path, path.stat().st_size / 1e6)
+    return path
