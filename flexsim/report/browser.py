@@ -87,9 +87,15 @@ def _chromium(exe: str | None) -> str:
     return exe
 
 
-def _base_args(exe: str, profile: str, budget_ms: int) -> list[str]:
+#: Window size [px] of both the DOM dump and the screenshot, so that element positions the
+#: page reports match the screenshot's pixels.
+WINDOW = (1280, 1600)
+
+
+def _base_args(exe: str, profile: str, budget_ms: int, window: tuple[int, int] = WINDOW) -> list[str]:
     args = [exe, "--headless", f"--user-data-dir={profile}", f"--virtual-time-budget={int(budget_ms)}",
-            "--hide-scrollbars", "--mute-audio", *_OFFLINE, *_GL]
+            f"--window-size={int(window[0])},{int(window[1])}", "--hide-scrollbars", "--mute-audio",
+            *_OFFLINE, *_GL]
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         args.append("--no-sandbox")  # Chromium refuses to run as root with its sandbox
     return args
@@ -166,15 +172,15 @@ def load_page(page: str | Path, *, budget_ms: int = 60000, timeout: float = 240.
     return PageLoad(attributes, errors, console, requests, wall, dom)
 
 
-def screenshot(page: str | Path, png: str | Path, *, width: int = 1280, height: int = 1600,
+def screenshot(page: str | Path, png: str | Path, *, window: tuple[int, int] = WINDOW,
                budget_ms: int = 60000, timeout: float = 240.0, exe: str | None = None) -> Path:
-    """A PNG of the top ``width`` x ``height`` pixels of ``page`` in headless Chromium, offline."""
+    """A PNG of the top ``window`` (width, height) pixels of ``page`` in headless Chromium, offline."""
     exe = _chromium(exe)
     page = Path(page).resolve()
     png = Path(png).resolve()
     with tempfile.TemporaryDirectory(prefix="flexsim-chromium-") as tmp:
-        args = _base_args(exe, str(Path(tmp) / "profile"), budget_ms) + [
-            f"--window-size={int(width)},{int(height)}", f"--screenshot={png}", page.as_uri()]
+        args = _base_args(exe, str(Path(tmp) / "profile"), budget_ms, window) + [
+            f"--screenshot={png}", page.as_uri()]
         proc, _ = _run(args, timeout)
     if not png.is_file():
         raise BrowserError(f"Chromium wrote no screenshot of {page} (exit {proc.returncode}): "

@@ -52,7 +52,7 @@ VIEWER_JS = r"""
     var v = vertices(b, 0);
     return {type: 'mesh3d', name: b.name + (b.nq ? ' (' + b.source + ')' : ''), x: v[0], y: v[1], z: v[2],
             i: b.i, j: b.j, k: b.k, color: b.color, flatshading: true, showlegend: true,
-            lighting: {ambient: 0.45, diffuse: 0.8, specular: 0.15}, hoverinfo: 'name'};
+            lighting: {ambient: 0.65, diffuse: 0.6, specular: 0.1, roughness: 0.8}, hoverinfo: 'name'};
   });
   var span = D.range.map(function (r) { return r[1] - r[0]; });
   var big = Math.max(span[0], span[1], span[2]);

@@ -31,7 +31,7 @@ gravity = [0.0, -9.81, 0.0]
 type = "rigid"
 mass = 1.0
 inertia = [0.01, 0.01, 0.02]
-shape = { type = "box", size = [0.1, 0.02, 0.02], center = [0.05, 0, 0] }
+shape = { type = "box", size = [0.3, 0.3, 0.05], center = [0.1, 0, 0] }
 
 [bodies.blade]
 type = "beam"

@@ -1,0 +1,85 @@
+"""The report page in a real browser: headless Chromium (Debian's ``chromium``), offline.
+
+Checks what only a browser can tell: the page runs without a JavaScript error, draws its
+plots and its 3D view (a screenshot whose 3D region holds the bodies' colours), reports the
+number of animation frames it holds, and asks the network for nothing (Chromium's NetLog and
+the page's Resource Timing). A control page that does make an error and requests proves that
+the checks can fail.
+
+Chromium is part of the test environment (``.ci/run`` installs it). Without it the test fails
+and says so, unless ``FLEXSIM_SKIP_BROWSER=1`` is set (a local run without a browser).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from conftest import N_SAMPLES
+
+from flexsim.report import write_report
+from flexsim.report.browser import find_chromium, load_page, screenshot
+from flexsim.report.page import page, write_page
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def chromium() -> str:
+    exe = find_chromium()
+    if exe is None:
+        if os.environ.get("FLEXSIM_SKIP_BROWSER"):
+            pytest.skip("no Chromium and FLEXSIM_SKIP_BROWSER is set")
+        pytest.fail("headless Chromium is needed for the report's browser test and none was found "
+                    "(Debian: apt-get install chromium; .ci/run installs it; or set FLEXSIM_CHROMIUM, "
+                    "or FLEXSIM_SKIP_BROWSER=1 to skip locally)")
+    return exe
+
+
+def chromatic_fraction(png, rect) -> float:
+    """Share of the pixels in ``rect`` (x, y, w, h) that are coloured (max - min channel > 12 of
+    255): the bodies' shaded palette colours. Axes, grid, tick labels and the white background are
+    neutral grey, so a 3D view that draws no body scores about the legend swatches' 0.1 %."""
+    from PIL import Image
+
+    img = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    x, y, w, h = rect
+    region = img[y:y + h, x:x + w]
+    assert region.size, f"the 3D view's rectangle {rect} lies outside the {img.shape[1]}x{img.shape[0]} screenshot"
+    return float(((region.max(axis=2) - region.min(axis=2)) > 12).mean())
+
+
+def test_report_in_headless_chromium(results, tmp_path, chromium):
+    rep = write_report(results, tmp_path / "run.html", scale=10.0)
+    load = load_page(rep.output, exe=chromium)
+    a = load.attributes
+    assert a.get("ready") == "1", f"the page did not finish drawing: {a}"
+    assert load.errors == () and a["errors"] == "0", load.errors
+    assert not [c for c in load.console if "Uncaught" in c or "Error" in c], load.console
+    assert a["plots"] == str(rep.n_plots) == "6"
+    assert a["frames"] == str(N_SAMPLES)
+    assert load.requests == () and a["resources"] == "0", load.requests
+
+    png = screenshot(rep.output, tmp_path / "run.png", exe=chromium)
+    rect = tuple(int(v) for v in a["scene-rect"].split(","))
+    # the bodies cover about 1 % of the 3D view at the initial camera; the legend's three colour
+    # swatches (about 16 x 12 px each) are 0.1 % of its 1216 x 562 px: 0.4 % means bodies drawn
+    assert chromatic_fraction(png, rect) > 0.004
+
+
+def test_probe_sees_errors_and_requests(tmp_path, chromium):
+    """Control: a page that throws, logs an error and fetches is caught by every check."""
+    script = """
+    window.flexsimProbe.extra.control = 1;
+    fetch('http://report-test.invalid/data.json').catch(function () {});
+    console.error('control error');
+    setTimeout(function () { null.boom(); }, 0);
+    """
+    body = '<img src="https://report-test.invalid/a.png" alt=""><div id="flexsim-scene"></div>'
+    out = write_page(tmp_path / "control.html", page("control", body, [script]))
+    load = load_page(out, exe=chromium)
+    assert load.attributes.get("control") == "1"
+    assert any("control error" in e for e in load.errors)
+    assert any("report-test.invalid/data.json" in u for u in load.requests)
+    assert any("report-test.invalid/a.png" in u for u in load.requests)
