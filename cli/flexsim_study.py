@@ -18,6 +18,8 @@ def _common(p: argparse.ArgumentParser, *, sweep: bool) -> None:
     p.add_argument("--signals", nargs="+", help="signals to score (default: the model's [outputs].signals)")
     p.add_argument("--t-end", type=float, help="end time [s] of every run (default: the model's)")
     p.add_argument("--output-step", type=float, help="sample spacing [s] of every run (default: the model's)")
+    p.add_argument("--html", action="store_true",
+                   help="also write the charts as one interactive, self-contained page (<stem>.html)")
     if sweep:
         p.add_argument("--integrators", nargs="+",
                        help="methods, e.g. gen-alpha rk45-index1:stabilization=none (default: all registered)")
@@ -161,6 +163,19 @@ def check_arguments(args) -> None:
 
 
 def run(args) -> int:
+    if not getattr(args, "html", False):
+        return _run(args)
+    from flexsim.studies.output import collecting_charts, machine_info, study_html_path, write_study_html
+
+    with collecting_charts() as charts:
+        code = _run(args)
+    page = study_html_path(charts)
+    if page is not None:
+        print(f"  html: {write_study_html(page, f'flexsim study {args.study}: {args.model}', charts, machine_info())}")
+    return code
+
+
+def _run(args) -> int:
     from flexsim.studies.output import fmt_error
 
     check_arguments(args)

@@ -83,3 +83,25 @@ def test_probe_sees_errors_and_requests(tmp_path, chromium):
     assert any("control error" in e for e in load.errors)
     assert any("report-test.invalid/data.json" in u for u in load.requests)
     assert any("report-test.invalid/a.png" in u for u in load.requests)
+
+
+def test_study_page_in_headless_chromium(tmp_path, chromium):
+    """A study page (flexsim study --html) draws its charts offline without an error."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from flexsim.studies.output import collecting_charts, save_figure, write_study_html
+
+    with collecting_charts() as charts:
+        fig, ax = plt.subplots()
+        ax.loglog([1e-3, 1e-2, 1e-1], [1e-6, 1e-4, 1e-2], "o-", label="gen-alpha")
+        ax.axhline(1e-7, ls="--", label="reference")
+        ax.legend()
+        save_figure(fig, tmp_path / "precision-x.png")
+        plt.close(fig)
+    page = write_study_html(tmp_path / "precision-x.html", "study", charts)
+    load = load_page(page, exe=chromium)
+    assert load.attributes.get("ready") == "1" and load.errors == ()
+    assert load.attributes["plots"] == "1" and load.requests == ()
