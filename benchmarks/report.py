@@ -1,0 +1,111 @@
+"""Size, write time and browser load time of ``flexsim report`` pages (not a timed test).
+
+    .venv/bin/python benchmarks/report.py [--results engine.results.h5] [--t-end 10] [--loads 3]
+                                          [--screenshot docs/figures/report-engine.png]
+
+Scenario (issue 20): the engine example (examples/engine: crank, FE piston rod of a ``fembs
+reduce`` SID with its surface mesh, piston) run for ``--t-end`` seconds (default 10; without
+``--results`` the run is made first, about 130 CPU-s). Reports, as a Markdown table:
+
+- the page's size and how much of it is plotly.js;
+- writing the page (wall and CPU seconds of ``write_report``);
+- opening it in headless Chromium, offline (``flexsim.report.browser``): the page's own clock
+  from navigation start to every figure and the 3D view drawn (``<body data-load-ms>``), the
+  wall time of the whole Chromium process (start-up included) and its CPU time (the children's
+  rusage), each for the report, for a page with plotly.js alone and for an empty page, so the
+  start-up and plotly.js's own cost can be told apart;
+- the machine and its load average (the numbers scale with a busy machine).
+
+With ``--screenshot PATH`` it also writes the screenshot of docs/report.md and the README.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from flexsim.report import write_report  # noqa: E402
+from flexsim.report.browser import find_chromium, load_page, screenshot  # noqa: E402
+from flexsim.report.page import page, plotly_js, write_page  # noqa: E402
+from flexsim.studies.output import machine_info  # noqa: E402
+
+
+def children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def run_engine(directory: Path, t_end: float) -> Path:
+    out = directory / "engine.results.h5"
+    cmd = [sys.executable, "-m", "cli.flexsim", "run", str(ROOT / "examples" / "engine" / "model.toml"),
+           "--t-end", str(t_end), "--no-plot", "-o", str(out)]
+    print(f"running the engine for {t_end:g} s ...", file=sys.stderr)
+    subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+    return out
+
+
+def measure_loads(html: Path, loads: int) -> dict[str, float]:
+    page_ms, wall, cpu = [], [], []
+    for _ in range(loads):
+        before = children_cpu()
+        res = load_page(html)
+        cpu.append(children_cpu() - before)
+        if res.attributes.get("ready") != "1" or res.errors or res.requests:
+            raise SystemExit(f"{html}: the page did not load cleanly: {res.attributes} {res.errors} {res.requests}")
+        page_ms.append(float(res.attributes.get("load-ms", "nan")))
+        wall.append(res.wall_time)
+    return {"page_s": statistics.median(page_ms) / 1e3, "wall_s": statistics.median(wall),
+            "cpu_s": statistics.median(cpu), "frames": float(res.attributes.get("frames", 0)),
+            "plots": float(res.attributes.get("plots", 0))}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--results", type=Path, help="results of the engine run (default: run it now)")
+    ap.add_argument("--t-end", type=float, default=10.0, help="end time [s] of the engine run (default 10)")
+    ap.add_argument("--loads", type=int, default=3, help="browser loads per page (median; default 3)")
+    ap.add_argument("--screenshot", type=Path, help="also write a screenshot of the engine page here")
+    args = ap.parse_args(argv)
+    if find_chromium() is None:
+        raise SystemExit("no Chromium found (Debian: apt-get install chromium)")
+    with tempfile.TemporaryDirectory(prefix="report-bench-") as tmp:
+        tmp = Path(tmp)
+        results = args.results or run_engine(tmp, args.t_end)
+        html = tmp / "engine.html"
+        t0, c0 = time.perf_counter(), time.process_time()
+        rep = write_report(results, html)
+        write_wall, write_cpu = time.perf_counter() - t0, time.process_time() - c0
+        empty = write_page(tmp / "empty.html", "<!DOCTYPE html>\n<html><body data-ready=\"1\"></body></html>\n")
+        plotly_only = write_page(tmp / "plotly.html", page("plotly.js only", "<p>nothing</p>"))
+        rows = []
+        for name, path in (("report", html), ("plotly.js alone", plotly_only), ("empty page", empty)):
+            m = measure_loads(path, args.loads)
+            rows.append((name, path.stat().st_size / 1e6, m))
+        if args.screenshot:
+            screenshot(html, args.screenshot)
+            print(f"screenshot: {args.screenshot}", file=sys.stderr)
+    load = os.getloadavg()
+    print(f"engine, {args.t_end:g} s simulated, {rep.n_frames} animation frames, {rep.n_plots} plots; "
+          f"page {rep.size / 1e6:.1f} MB, of which plotly.js {len(plotly_js()) / 1e6:.1f} MB")
+    print(f"machine: {machine_info()}; load average {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}")
+    print(f"write_report: {write_wall:.2f} s wall, {write_cpu:.2f} s CPU\n")
+    print("| page | size [MB] | drawn, page clock [s] | Chromium wall [s] | Chromium CPU [s] |")
+    print("|---|---|---|---|---|")
+    for name, size, m in rows:
+        page_s = "-" if m["page_s"] != m["page_s"] else f"{m['page_s']:.2f}"
+        print(f"| {name} | {size:.2f} | {page_s} | {m['wall_s']:.2f} | {m['cpu_s']:.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
