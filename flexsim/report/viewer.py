@@ -6,7 +6,9 @@ evaluates ``x_i = r + R (c_i + K sum_k modes[k, i] q_k)`` (the kinematics of
 :mod:`flexsim.animation.scene`) and restyles the traces. Controls: play/pause, a time slider,
 the deformation scale K (number field; 0 shows the rigid motion alone) and the frames
 advanced per step of the playback. When drawn it
-reports the number of frames to the page's probe (``<body data-frames>``) and exposes
+reports the number of frames to the page's probe (``<body data-frames>``), the world position
+of each body's middle vertex at the last frame (``data-last-vertices``: the check of this
+script's kinematics in ``tests/flexsim/report/test_report_browser.py``) and exposes
 ``window.flexsimScene = {frames, setFrame(i), setScale(K)}``.
 """
 
@@ -109,6 +111,11 @@ VIEWER_JS = r"""
   label.textContent = 't = ' + time[0].toFixed(4) + ' s  (frame 1 / ' + nf + ')';
   var drawn = Plotly.newPlot(div, traces, layout, {responsive: true, displaylogo: false}).then(function () {
     var box = div.getBoundingClientRect();
+    // the middle vertex of each body at the last frame and the initial scale, for the tests
+    window.flexsimProbe.extra.lastVertices = bodies.map(function (b) {
+      var v = vertices(b, nf - 1), p = Math.floor(b.n / 2);
+      return [v[0][p], v[1][p], v[2][p]].join(',');
+    }).join(';');
     window.flexsimProbe.extra.frames = nf;
     window.flexsimProbe.extra.sceneRect = [box.left + window.scrollX, box.top + window.scrollY, box.width,
                                            box.height].map(Math.round).join(',');

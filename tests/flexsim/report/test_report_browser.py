@@ -16,7 +16,11 @@ import os
 
 import numpy as np
 import pytest
-from conftest import N_SAMPLES
+from conftest import N_SAMPLES, motion
+from report_helpers import decode, scene_data
+
+import flexsim
+from fembs_py.sid.io import read_sid
 
 from flexsim.report import write_report
 from flexsim.report.browser import find_chromium, load_page, screenshot
@@ -60,6 +64,21 @@ def test_report_in_headless_chromium(results, tmp_path, chromium):
     assert a["plots"] == str(rep.n_plots) == "6"
     assert a["frames"] == str(N_SAMPLES)
     assert load.requests == () and a["resources"] == "0", load.requests
+
+    # the page's own kinematics, x = r + R (c + K sum_k modes_k q_k), at the last frame against the
+    # written motion and the SID's surface evaluated here in float64 (the page computes in float32
+    # from float32 data: 1e-5 of the 1.2 m scene is far above its rounding, far below a pixel)
+    shown = [np.array(v.split(","), dtype=float) for v in a["last-vertices"].split(";")]
+    geometry = {"crank": None, "blade": flexsim.load(results.parent / "model.toml").spec.bodies["blade"].sid.surface,
+                "rod": read_sid(results.parent / "rod.sid.h5").surface}
+    data = scene_data(rep.output)
+    for b, x in zip(data["bodies"], shown):
+        want = motion(b["name"], 0.2)
+        c = decode(b["points"]).reshape(-1, 3)[b["n"] // 2]  # the rigid box's vertex: from the page
+        surf = geometry[b["name"]]
+        if surf is not None:
+            c = surf.points[b["n"] // 2] + 10.0 * np.einsum("k,kj->j", want["q"], surf.modes[:, b["n"] // 2])
+        np.testing.assert_allclose(x, want["position"] + want["rotation"] @ c, atol=1e-5)
 
     png = screenshot(rep.output, tmp_path / "run.png", exe=chromium)
     rect = tuple(int(v) for v in a["scene-rect"].split(","))
