@@ -109,7 +109,8 @@ def decimation_indices(values: np.ndarray, max_samples: int = MAX_SAMPLES) -> np
 
 def _columns(name: str, unit: str, data: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
     """``(label, unit, column)`` of every column of a dataset."""
-    data = np.asarray(data, dtype=float).reshape(len(data), -1)
+    data = np.asarray(data, dtype=float)
+    data = data.reshape(data.shape[0], int(np.prod(data.shape[1:], dtype=int)))
     units = [u.strip() for u in unit.split(",")] if unit else [""]
     k = data.shape[1]
     if len(units) != k:
@@ -391,14 +392,14 @@ def write_report(
         body.append(f'<p class="note" id="flexsim-no-scene">No 3D view: {esc(note)}</p>')
 
     n_plots = 0
-    groups = _signal_groups(res)
+    groups = _signal_groups(res) if len(res.time) else {}
     if groups:
         body.append("<h2>Requested signals</h2>")
         for key, series in groups.items():
             body.append(figure_block(_figure(key, res.time, series, t_stop), f"plot-{n_plots}",
                                      260 + 60 * len({u for _, u, _ in series})))
             n_plots += 1
-    datasets = _dataset_groups(res)
+    datasets = _dataset_groups(res) if len(res.time) else {"joints": {}, "bodies": {}, "forces": {}}
     for kind, title_kind in (("joints", "Joints"), ("bodies", "Bodies"), ("forces", "Force elements")):
         entities = datasets[kind]
         if not entities:

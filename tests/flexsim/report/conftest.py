@@ -102,7 +102,8 @@ def write_results(directory: Path, *, fail_after: int | None = None) -> Path:
         writer.close({"status": "ok", "message": "reached t = 0.2 s", "t_reached": 0.2, "steps": 20,
                       "integrator": "gen-alpha", "cpu_time": 0.5})
     else:
-        writer.close(status="failed", message=f"at t = {times[-1]:.6g} s: Newton iteration diverged")
+        when = f"{times[-1]:.6g}" if len(times) else "0"
+        writer.close(status="failed", message=f"at t = {when} s: Newton iteration diverged")
     return path
 
 

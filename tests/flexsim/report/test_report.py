@@ -146,6 +146,16 @@ def test_failed_run_shows_failure_and_data_up_to_it(failed_results):
     assert fig["layout"]["shapes"][0]["x0"] == pytest.approx(0.07)  # the line where the run stopped
 
 
+def test_run_failed_before_any_sample(tmp_path):
+    from conftest import write_results
+
+    rep = write_report(write_results(tmp_path, fail_after=0))
+    html = rep.output.read_text(encoding="utf-8")
+    assert rep.status == "failed" and rep.n_frames == 0 and rep.n_plots == 0
+    assert 'id="flexsim-failure"' in html and "holds no samples" in html
+    assert "The file holds no recorded samples to plot." in html
+
+
 def test_not_a_results_file(tmp_path, capsys):
     text = tmp_path / "notes.h5"
     text.write_text("hello")
