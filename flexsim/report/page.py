@@ -128,11 +128,14 @@ def b64_array(array: np.ndarray, dtype: str = "float32") -> str:
 def typed(array: np.ndarray, dtype: str = "float32") -> dict[str, str]:
     """A numeric array in plotly.js's typed-array form ``{"dtype", "bdata"}`` (base64).
 
-    Non-finite values become NaN (a gap in a line), which JSON could not carry.
+    Non-finite values become NaN (a gap in a line).
     """
     codes = {"float32": "f4", "float64": "f8", "int32": "i4", "uint32": "u4"}
     if dtype not in codes:
         raise FlexsimError(f"typed arrays of the page are {', '.join(codes)}, not {dtype}")
+    array = np.asarray(array)
+    if dtype.startswith("float"):
+        array = np.where(np.isfinite(array), array, np.nan)  # plotly draws NaN as a gap, inf wrongly
     return {"dtype": codes[dtype], "bdata": b64_array(array, dtype)}
 
 

@@ -222,3 +222,13 @@ def test_decimation_keeps_extremes():
     assert y[idx].max() == 5.0 and y[idx].min() == -4.0
     short = np.arange(10.0)
     np.testing.assert_array_equal(decimation_indices(short, 4000), np.arange(10))
+
+
+def test_typed_arrays_carry_gaps_not_infinities():
+    from flexsim.report.page import typed
+
+    value = typed(np.array([1.0, np.inf, -np.inf, np.nan, 2.0]))
+    got = decode(value["bdata"])
+    assert value["dtype"] == "f4" and got[0] == 1.0 and got[4] == 2.0 and np.isnan(got[1:4]).all()
+    with pytest.raises(FlexsimError, match="not int8"):
+        typed(np.zeros(2), "int8")
