@@ -93,22 +93,19 @@ def _axis_layout(ax, which: str) -> dict[str, Any]:
     out: dict[str, Any] = {"title": {"text": getattr(ax, f"get_{which}label")()}, "exponentformat": "e"}
     if getattr(ax, f"get_{which}scale")() == "log":
         out["type"] = "log"
+    from matplotlib.ticker import FixedFormatter, FixedLocator, LogFormatter, ScalarFormatter
+
     labels = [t.get_text() for t in getattr(ax, f"get_{which}ticklabels")()]
-    if labels and any(text and not _is_number_label(text) for text in labels):
+    fmt = axis.get_major_formatter()
+    text_ticks = isinstance(fmt, FixedFormatter) or (  # set_*ticklabels (FuncFormatter in newer matplotlib)
+        isinstance(axis.get_major_locator(), FixedLocator) and not isinstance(fmt, (ScalarFormatter, LogFormatter)))
+    if text_ticks and any(labels):
         out["tickvals"] = [float(v) for v in getattr(ax, f"get_{which}ticks")()]
         out["ticktext"] = labels
         out["automargin"] = True
     if axis.get_inverted():
         out["autorange"] = "reversed"
     return out
-
-
-def _is_number_label(text: str) -> bool:
-    try:
-        float(text.replace("\u2212", "-").replace("$", "").replace("10^", "1e"))
-    except ValueError:
-        return False
-    return True
 
 
 def chart_figure(fig) -> list[dict[str, Any]]:

@@ -52,6 +52,7 @@ def test_chart_figure_keeps_lines_points_axes():
     ax2.set_yticklabels(["scene | a", "scene | b"])
     ax2.invert_yaxis()
     ax2.legend(handles=[Patch(color="#2ca02c", label="ok"), Patch(color="#d62728", label="drift")])
+    fig.canvas.draw()  # as after savefig: the log axes' tick labels are mathtext then
     figs = chart_figure(fig)
     plt.close(fig)
     assert len(figs) == 2
@@ -62,6 +63,7 @@ def test_chart_figure_keeps_lines_points_axes():
     assert lines[0]["mode"] == "lines+markers" and lines[1]["line"]["dash"] == "dash"
     lay = figs[0]["layout"]
     assert lay["xaxis"]["type"] == "log" and lay["yaxis"]["type"] == "log"
+    assert "ticktext" not in lay["xaxis"] and "ticktext" not in lay["yaxis"]  # plotly's own log ticks
     assert lay["xaxis"]["title"]["text"] == "CPU time [s]" and lay["title"]["text"] == "work-precision"
     note = lay["annotations"][0]
     assert note["text"] == "tol 1e-6" and (note["x"], note["y"]) == pytest.approx((-2.0, -4.0))  # log10
