@@ -90,7 +90,8 @@ _DASHES = {"-": "solid", "--": "dash", ":": "dot", "-.": "dashdot"}
 def _axis_layout(ax, which: str) -> dict[str, Any]:
     """A plotly axis from a matplotlib one: title, log scale, text tick labels, inversion."""
     axis = getattr(ax, f"{which}axis")
-    out: dict[str, Any] = {"title": {"text": getattr(ax, f"get_{which}label")()}, "exponentformat": "e"}
+    out: dict[str, Any] = {"title": {"text": getattr(ax, f"get_{which}label")()}, "exponentformat": "e",
+                           "zeroline": False}  # matplotlib draws no zero line
     if getattr(ax, f"get_{which}scale")() == "log":
         out["type"] = "log"
     from matplotlib.ticker import FixedFormatter, FixedLocator, LogFormatter, ScalarFormatter
@@ -167,6 +168,11 @@ def chart_figure(fig) -> list[dict[str, Any]]:
                                           "line": {"color": "#000", "width": 0.5}}})
         if not traces:
             continue
+        seen = set()
+        for trace in traces:  # one legend entry per name (a verdict's points come from many rows)
+            trace["legendgroup"] = trace["name"]
+            trace["showlegend"] = trace["showlegend"] and trace["name"] not in seen
+            seen.add(trace["name"])
         notes = [{"x": float(t.xy[0]), "y": float(t.xy[1]), "text": t.get_text(), "showarrow": False,
                   "font": {"size": 9}, "xanchor": "left", "yanchor": "bottom"}
                  for t in ax.texts if hasattr(t, "xy") and t.get_text()]

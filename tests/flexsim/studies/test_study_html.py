@@ -87,7 +87,11 @@ def test_collecting_is_off_outside_the_context(tmp_path):
     html = page.read_text(encoding="utf-8")
     assert "stability-fake.csv" in html and "<td>drift</td>" in html  # the CSV table under the chart
     fig = _figures(page)[0]
-    by_verdict = {t["name"]: _typed(t["x"]) for t in fig["data"]}
+    by_verdict = {}
+    for t in fig["data"]:
+        by_verdict.setdefault(t["name"], []).extend(_typed(t["x"]))
+    legend = [t["name"] for t in fig["data"] if t["showlegend"]]
+    assert sorted(legend) == sorted(by_verdict)  # each verdict once in the legend
     with open(paths["csv"], newline="") as fh:
         rows = list(csv.DictReader(fh))
     for verdict, xs in by_verdict.items():
