@@ -107,8 +107,13 @@ def decimation_indices(values: np.ndarray, max_samples: int = MAX_SAMPLES) -> np
     return idx
 
 
-def _columns(name: str, unit: str, data: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
-    """``(label, unit, column)`` of every column of a dataset."""
+def _columns(name: str, unit: str, data: np.ndarray, quantity: str = "") -> list[tuple[str, str, np.ndarray]]:
+    """``(label, panel, column)`` of every column of a dataset.
+
+    ``unit`` is one unit or one per column (comma-separated, as the results file stores them);
+    ``panel`` is the y axis title of the subplot the column goes to: ``"quantity [unit]"``, so
+    columns of one quantity and unit share a subplot.
+    """
     data = np.asarray(data, dtype=float)
     data = data.reshape(data.shape[0], int(np.prod(data.shape[1:], dtype=int)))
     units = [u.strip() for u in unit.split(",")] if unit else [""]
@@ -116,17 +121,21 @@ def _columns(name: str, unit: str, data: np.ndarray) -> list[tuple[str, str, np.
     if len(units) != k:
         units = [units[0]] * k
     names = ("x", "y", "z") if k == 3 else tuple(str(i + 1) for i in range(k))
-    return [(name if k == 1 else f"{name}[{names[i]}]", units[i], data[:, i]) for i in range(k)]
+    if quantity == "reaction" and k == 6:  # [F, M] in frame1 axes (docs/results-format.md)
+        names = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+
+    def panel(u: str) -> str:
+        text = f"[{u}]" if u and u != "-" else ""
+        return f"{quantity} {text}".strip()
+
+    return [(name if k == 1 else f"{name}[{names[i]}]", panel(units[i]), data[:, i]) for i in range(k)]
 
 
 def _figure(title: str, time: np.ndarray, series: Sequence[tuple[str, str, np.ndarray]],
             t_stop: float | None) -> dict[str, Any]:
-    """One figure: a subplot per unit (shared time axis), a line per column, legend to toggle."""
-    units: list[str] = []
-    for _, unit, _ in series:
-        if unit not in units:
-            units.append(unit)
-    n = len(units)
+    """One figure: a subplot per panel (shared time axis), a line per column, legend to toggle."""
+    panels = list(dict.fromkeys(p for _, p, _ in series))
+    n = len(panels)
     gap = 0.06 if n > 1 else 0.0
     height = (1.0 - gap * (n - 1)) / n
     layout: dict[str, Any] = {
@@ -135,18 +144,17 @@ def _figure(title: str, time: np.ndarray, series: Sequence[tuple[str, str, np.nd
         "xaxis": {"title": {"text": "time [s]"}, "anchor": f"y{n if n > 1 else ''}"},
     }
     traces = []
-    for row, unit in enumerate(units):
+    for row, name in enumerate(panels):
         axis = "" if row == 0 else str(row + 1)
         top = 1.0 - row * (height + gap)
-        layout[f"yaxis{axis}"] = {"title": {"text": f"[{unit}]" if unit and unit != "-" else ""},
-                                  "domain": [max(top - height, 0.0), top], "anchor": "x",
-                                  "exponentformat": "e"}
+        layout[f"yaxis{axis}"] = {"title": {"text": esc(name)}, "domain": [max(top - height, 0.0), top],
+                                  "anchor": "x", "exponentformat": "e"}
     if t_stop is not None:
         layout["shapes"] = [{"type": "line", "xref": "x", "yref": "paper", "x0": t_stop, "x1": t_stop,
                              "y0": 0, "y1": 1, "line": {"color": "#d9534f", "dash": "dot"}}]
-    for i, (label, unit, column) in enumerate(series):
+    for i, (label, name, column) in enumerate(series):
         idx = decimation_indices(column)
-        axis = units.index(unit)
+        axis = panels.index(name)
         traces.append({"type": "scatter", "mode": "lines", "name": esc(label),
                        "x": typed(time[idx], "float64"), "y": typed(column[idx]),
                        "yaxis": "y" if axis == 0 else f"y{axis + 1}",
@@ -166,31 +174,40 @@ def _signal_groups(res) -> dict[str, list[tuple[str, str, np.ndarray]]]:
     return groups
 
 
-def _dataset_groups(res) -> dict[str, dict[str, list[tuple[str, str, np.ndarray]]]]:
-    """Every dataset of the file by kind (joints, bodies, forces) and entity."""
-    from flexsim.results import BODY_UNITS
+def dataset_units(path: Path) -> dict[str, str]:
+    """The ``unit`` attribute of every dataset of a results file (``"joints/crank/position"`` ->
+    ``"rad"``); the reader keeps the signals' units only."""
+    import h5py
 
+    from flexsim.results import attr_text
+
+    units: dict[str, str] = {}
+
+    def visit(key, obj):
+        if isinstance(obj, h5py.Dataset) and "unit" in obj.attrs:
+            units[key] = attr_text(obj.attrs["unit"])
+
+    with h5py.File(path, "r") as f:
+        f.visititems(visit)
+    return units
+
+
+def _dataset_groups(res, units: Mapping[str, str]) -> dict[str, dict[str, list[tuple[str, str, np.ndarray]]]]:
+    """Every dataset of the file by kind (joints, bodies, forces) and entity."""
     out: dict[str, dict[str, list]] = {"joints": {}, "bodies": {}, "forces": {}}
-    for name, j in res.joints.items():
-        series = []
-        for qty in ("position", "velocity", "reaction"):
-            data = getattr(j, qty)
-            if data is not None and data.size:
-                unit = {"reaction": "N, N, N, N m, N m, N m"}.get(qty, "")
-                series += _columns(qty, unit, data)
-        if series:
-            out["joints"][name] = series
-    for name, b in res.bodies.items():
-        series = []
-        for qty in ("position", "velocity", "angular_velocity", "q", "qd"):
-            data = getattr(b, qty)
-            if data is not None and data.size:
-                series += _columns(qty, BODY_UNITS.get(qty, ""), data)
-        if series:
-            out["bodies"][name] = series
+    for kind, table, quantities in (("joints", res.joints, ("position", "velocity", "reaction")),
+                                    ("bodies", res.bodies, ("position", "velocity", "angular_velocity", "q", "qd"))):
+        for name, item in table.items():
+            series = []
+            for qty in quantities:
+                data = getattr(item, qty)
+                if data is not None and data.size:
+                    series += _columns(qty, units.get(f"{kind}/{name}/{qty}", ""), data, qty.replace("_", " "))
+            if series:
+                out[kind][name] = series
     for name, data in res.forces.items():
         if data.size:
-            out["forces"][name] = _columns("value", "", data)
+            out["forces"][name] = _columns("value", units.get(f"forces/{name}/value", ""), data, "value")
     return out
 
 
@@ -397,9 +414,10 @@ def write_report(
         body.append("<h2>Requested signals</h2>")
         for key, series in groups.items():
             body.append(figure_block(_figure(key, res.time, series, t_stop), f"plot-{n_plots}",
-                                     260 + 60 * len({u for _, u, _ in series})))
+                                     260 + 60 * len({p for _, p, _ in series})))
             n_plots += 1
-    datasets = _dataset_groups(res) if len(res.time) else {"joints": {}, "bodies": {}, "forces": {}}
+    datasets = _dataset_groups(res, dataset_units(results)) if len(res.time) else \
+        {"joints": {}, "bodies": {}, "forces": {}}
     for kind, title_kind in (("joints", "Joints"), ("bodies", "Bodies"), ("forces", "Force elements")):
         entities = datasets[kind]
         if not entities:
@@ -407,7 +425,7 @@ def write_report(
         body.append(f"<h2>{title_kind}</h2>")
         for name, series in entities.items():
             body.append(figure_block(_figure(f"{kind}.{name}", res.time, series, t_stop), f"plot-{n_plots}",
-                                     240 + 110 * len({u for _, u, _ in series})))
+                                     240 + 110 * len({p for _, p, _ in series})))
             n_plots += 1
     if not n_plots:
         body.append('<p class="note">The file holds no recorded samples to plot.</p>')

@@ -97,6 +97,8 @@ def write_results(directory: Path, *, fail_after: int | None = None) -> Path:
             for key, value in motion(name, t).items():
                 rec[f"bodies/{name}/{key}"] = value
         rec["joints/j1/position"] = [OMEGA * t]
+        rec["joints/j1/velocity"] = [OMEGA]
+        rec["joints/j1/reaction"] = [1.0, 2.0, 3.0, 0.1 * t, 0.2 * t, 0.3 * t]
         writer.append(float(t), rec)
     if fail_after is None:
         writer.close({"status": "ok", "message": "reached t = 0.2 s", "t_reached": 0.2, "steps": 20,

@@ -96,6 +96,9 @@ def test_plots_hold_every_signal_and_dataset(results):
     trace = next(tr for tr in joint["data"] if tr["name"] == "position")
     np.testing.assert_allclose(typed(trace["y"]), res.joint("j1").position[:, 0], rtol=1e-6)
     np.testing.assert_allclose(typed(trace["x"]), res.time)
+    panels = [joint["layout"][k]["title"]["text"] for k in ("yaxis", "yaxis2", "yaxis3", "yaxis4")]
+    assert panels == ["position [rad]", "velocity [rad/s]", "reaction [N]", "reaction [N m]"]
+    assert [tr["name"] for tr in joint["data"]][-1] == "reaction[Mz]"
     rod = figs[5]
     names = [tr["name"] for tr in rod["data"]]
     assert "q[x]" in names and "position[x]" in names  # 3 columns named x, y, z
