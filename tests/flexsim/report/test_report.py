@@ -1,6 +1,6 @@
 """``flexsim report``: the page's content checked against what the results and the SID hold.
 
-The results are synthetic (conftest: a known motion written with the results writer), so each
+The results are synthetic (report_helpers: a known motion written with the results writer), so each
 number in the page has an independent reference: the motion that was written, the SID's own
 arrays, the Euler-Bernoulli beam's analytic frequencies. The page in a real browser:
 ``test_report_browser.py``.
@@ -13,7 +13,7 @@ import re
 
 import numpy as np
 import pytest
-from conftest import BODIES, N_SAMPLES, motion
+from report_helpers import BODIES, N_SAMPLES, motion
 from report_helpers import decode, figures, scene_data, typed
 
 from cli.flexsim import main
@@ -150,7 +150,7 @@ def test_failed_run_shows_failure_and_data_up_to_it(failed_results):
 
 
 def test_run_failed_before_any_sample(tmp_path):
-    from conftest import write_results
+    from report_helpers import write_results
 
     rep = write_report(write_results(tmp_path, fail_after=0))
     html = rep.output.read_text(encoding="utf-8")
@@ -166,7 +166,7 @@ def test_not_a_results_file(tmp_path, capsys):
         write_report(text)
     import shutil
 
-    from conftest import ENGINE_SID
+    from report_helpers import ENGINE_SID
 
     sid = tmp_path / "rod.sid.h5"
     shutil.copy(ENGINE_SID, sid)

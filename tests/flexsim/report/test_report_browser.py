@@ -16,7 +16,7 @@ import os
 
 import numpy as np
 import pytest
-from conftest import N_SAMPLES, motion
+from report_helpers import N_SAMPLES, motion
 from report_helpers import decode, scene_data
 
 import flexsim
