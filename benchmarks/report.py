@@ -10,7 +10,8 @@ reduce`` SID with its surface mesh, piston) run for ``--t-end`` seconds (default
 - the page's size and how much of it is plotly.js;
 - writing the page (wall and CPU seconds of ``write_report``);
 - opening it in headless Chromium, offline (``flexsim.report.browser``): the page's own clock
-  from navigation start to every figure and the 3D view drawn (``<body data-load-ms>``), the
+  from navigation start to the first screen drawn (the 3D view and the figures near the top,
+  ``<body data-first-ms>``) and to every figure drawn (``data-load-ms``), the
   wall time of the whole Chromium process (start-up included) and its CPU time (the children's
   rusage), each for the report, for a page with plotly.js alone and for an empty page, so the
   start-up and plotly.js's own cost can be told apart;
@@ -55,7 +56,7 @@ def run_engine(directory: Path, t_end: float) -> Path:
 
 
 def measure_loads(html: Path, loads: int) -> dict[str, float]:
-    page_ms, wall, cpu = [], [], []
+    page_ms, first_ms, wall, cpu = [], [], [], []
     for _ in range(loads):
         before = children_cpu()
         res = load_page(html)
@@ -63,8 +64,9 @@ def measure_loads(html: Path, loads: int) -> dict[str, float]:
         if res.attributes.get("ready") != "1" or res.errors or res.requests:
             raise SystemExit(f"{html}: the page did not load cleanly: {res.attributes} {res.errors} {res.requests}")
         page_ms.append(float(res.attributes.get("load-ms", "nan")))
+        first_ms.append(float(res.attributes.get("first-ms", "nan")))
         wall.append(res.wall_time)
-    return {"page_s": statistics.median(page_ms) / 1e3, "wall_s": statistics.median(wall),
+    return {"page_s": statistics.median(page_ms) / 1e3, "first_s": statistics.median(first_ms) / 1e3, "wall_s": statistics.median(wall),
             "cpu_s": statistics.median(cpu), "frames": float(res.attributes.get("frames", 0)),
             "plots": float(res.attributes.get("plots", 0))}
 
@@ -99,11 +101,15 @@ def main(argv=None) -> int:
           f"page {rep.size / 1e6:.1f} MB, of which plotly.js {len(plotly_js()) / 1e6:.1f} MB")
     print(f"machine: {machine_info()}; load average {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}")
     print(f"write_report: {write_wall:.2f} s wall, {write_cpu:.2f} s CPU\n")
-    print("| page | size [MB] | drawn, page clock [s] | Chromium wall [s] | Chromium CPU [s] |")
-    print("|---|---|---|---|---|")
+    print("| page | size [MB] | first screen, page clock [s] | all drawn, page clock [s] | Chromium wall [s] "
+          "| Chromium CPU [s] |")
+    print("|---|---|---|---|---|---|")
+
+    def sec(x: float) -> str:
+        return "-" if x != x else f"{x:.2f}"
+
     for name, size, m in rows:
-        page_s = "-" if m["page_s"] != m["page_s"] else f"{m['page_s']:.2f}"
-        print(f"| {name} | {size:.2f} | {page_s} | {m['wall_s']:.2f} | {m['cpu_s']:.2f} |")
+        print(f"| {name} | {size:.2f} | {sec(m['first_s'])} | {sec(m['page_s'])} | {m['wall_s']:.2f} | {m['cpu_s']:.2f} |")
     return 0
 
 

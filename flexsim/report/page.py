@@ -8,8 +8,10 @@ A small script placed before plotly.js records every uncaught error and every
 ``console.error`` call; once all figures are drawn (the promises of ``Plotly.newPlot``),
 it writes into ``<body>`` the data attributes ``data-ready="1"``, ``data-plots`` (figures
 drawn), ``data-errors`` (errors seen, the texts in ``#flexsim-errors``), ``data-resources``
-(resource requests the browser made, from the Resource Timing API), ``data-load-ms``
-(milliseconds from navigation start to everything drawn) and whatever the page's own
+(resource requests the browser made, from the Resource Timing API), ``data-first-ms``
+(milliseconds from navigation start to the first screen drawn: the 3D view and the figures
+near the top; the others are drawn one after the other afterwards), ``data-load-ms`` (to
+everything drawn) and whatever the page's own
 scripts add (the 3D view adds ``data-frames``). A headless browser's ``--dump-dom``
 shows them; ``tests/flexsim/test_report_browser.py`` and ``benchmarks/report.py`` read them.
 """
@@ -52,14 +54,27 @@ window.addEventListener('unhandledrejection', function (e) {
 _FINISH = """
 (function () {
   var probe = window.flexsimProbe;
-  var blocks = document.querySelectorAll('script.flexsim-figure');
-  blocks.forEach(function (block) {
+  var blocks = Array.prototype.slice.call(document.querySelectorAll('script.flexsim-figure'));
+  var config = {responsive: true, displaylogo: false};
+  function draw(block) {
     var fig = JSON.parse(block.textContent);
-    var div = document.getElementById(block.dataset.target);
-    var config = {responsive: true, displaylogo: false};
-    probe.pending.push(Plotly.newPlot(div, fig.data, fig.layout || {}, config));
+    return Plotly.newPlot(document.getElementById(block.dataset.target), fig.data, fig.layout || {}, config);
+  }
+  // the figures on the first screen at once (with the 3D view), the others one by one after
+  var limit = 1.5 * window.innerHeight;
+  var first = blocks.filter(function (b) {
+    return document.getElementById(b.dataset.target).getBoundingClientRect().top < limit;
   });
-  Promise.all(probe.pending).then(function () {
+  var later = blocks.filter(function (b) { return first.indexOf(b) < 0; });
+  var shown = Promise.all(probe.pending.concat(first.map(draw))).then(function () {
+    document.body.dataset.firstMs = String(Math.round(performance.now()));
+  });
+  var all = later.reduce(function (chain, block) {
+    return chain.then(function () {
+      return new Promise(function (ok) { setTimeout(ok, 0); }).then(function () { return draw(block); });
+    });
+  }, shown);
+  all.then(function () {
     var body = document.body;
     body.dataset.plots = String(blocks.length);
     Object.keys(probe.extra).forEach(function (k) { body.dataset[k] = String(probe.extra[k]); });
