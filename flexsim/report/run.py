@@ -388,7 +388,7 @@ def write_report(
     scripts = []
     if payload is not None:
         n_frames = payload.n_frames
-        resampled = (f"{payload.n_frames} frames: every {payload.stride}th of {payload.n_recorded} samples"
+        resampled = (f"{payload.n_frames} frames: one every {payload.stride} of {payload.n_recorded} samples"
                      if payload.stride > 1 else f"{payload.n_frames} frames (every sample)")
         sources = ", ".join(f"{b['name']}: {b['source']}" for b in payload.data["bodies"])
         body.append(
