@@ -14,6 +14,7 @@ SUBCOMMANDS = {
     "animate": ("cli.flexsim_animate", "animate a results file (PVD, GLB, OBJ)"),
     "study": ("cli.flexsim_study", "speed/accuracy studies: precision, stability, modes"),
     "fmu": ("cli.flexsim_fmu", "export a model as an FMI 2.0 co-simulation FMU"),
+    "report": ("cli.flexsim_report", "one self-contained HTML page of a results file"),
 }
 
 
