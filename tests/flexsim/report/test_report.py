@@ -206,8 +206,20 @@ def test_cli_writes_page(results, tmp_path, capsys):
     assert main(["report", str(results), "-o", str(out)]) == 0
 
 
-def test_missing_model_gives_page_without_3d(results, capsys):
+def test_missing_model_file_uses_the_stored_model(results):
+    """The results keep the model's text: with the model file gone the 3D view is still drawn."""
     (results.parent / "model.toml").unlink()
+    rep = write_report(results)
+    assert rep.n_frames == 21 and rep.n_plots == 6
+
+
+def test_missing_model_gives_page_without_3d(results, capsys):
+    """Neither the model file nor its stored text: the page has the signals, no 3D view."""
+    import h5py
+
+    (results.parent / "model.toml").unlink()
+    with h5py.File(results, "r+") as f:
+        f.attrs["model_toml"] = ""
     rep = write_report(results)
     html = rep.output.read_text(encoding="utf-8")
     assert rep.n_frames == 0 and 'id="flexsim-no-scene"' in html and "model.toml does not exist" in html
