@@ -23,10 +23,10 @@ def build_body(spec):
                          _frames(spec))
     if kind == "modal":
         return ModalBody(spec.name, spec.sid, None, spec.damping, spec.second_order, spec.position,
-                         spec.rotation, _frames(spec))
+                         spec.rotation, _frames(spec), q0=spec.initial_q, qd0=spec.initial_qd)
     if kind == "beam":
         return ModalBody(spec.name, spec.sid, None, None, spec.second_order, spec.position,
-                         spec.rotation, _frames(spec))
+                         spec.rotation, _frames(spec), q0=spec.initial_q, qd0=spec.initial_qd)
     raise FlexsimError(f"body {getattr(spec, 'name', '?')!r}: unknown type {kind!r}")
 
 

@@ -96,6 +96,7 @@ class Settings:
     start: str = "initial"
     max_cpu_time: float = math.inf
     options: dict | None = None
+    atol: float | dict | None = None
 
 
 def initial_state(system, t0: float = 0.0, start: str = "initial"):
@@ -274,7 +275,8 @@ def simulate(system, settings, on_output=None, progress=None) -> RunStats:
     opts = dict(getattr(settings, "options", None) or {})
     ss = SolverSettings(t_end=t_end, step=float(settings.step), tolerance=float(settings.tolerance),
                         output_step=float(settings.output_step),
-                        max_cpu_time=float(getattr(settings, "max_cpu_time", math.inf)), options=opts)
+                        max_cpu_time=float(getattr(settings, "max_cpu_time", math.inf)), options=opts,
+                        atol=getattr(settings, "atol", None))
     cls = get_integrator(name)
     state = {"t": 0.0}
 

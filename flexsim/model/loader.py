@@ -49,11 +49,11 @@ log = logging.getLogger(__name__)
 
 TOP_KEYS = ("simulation", "world", "bodies", "joints", "forces", "outputs")
 SIMULATION_KEYS = ("t_end", "integrator", "tolerance", "step", "output_step", "gravity", "start",
-                   "max_cpu_time", "second_order", "auto_modes_safety", "options")
+                   "max_cpu_time", "second_order", "auto_modes_safety", "options", "atol")
 BODY_TYPES = ("rigid", "modal", "beam")
 COMMON_BODY_KEYS = ("type", "position", "rotation", "frames")
 RIGID_KEYS = COMMON_BODY_KEYS + ("mass", "inertia", "com", "shape")
-MODAL_KEYS = COMMON_BODY_KEYS + ("sid", "modes", "damping", "second_order", "mesh")
+MODAL_KEYS = COMMON_BODY_KEYS + ("sid", "modes", "damping", "second_order", "mesh", "initial")
 JOINT_KEYS = ("type", "body1", "frame1", "body2", "frame2", "axis", "axis2", "initial", "drive")
 FORCE_TYPES = ("spring_damper", "joint_spring_damper", "bump_stop", "friction", "joint_force", "force",
                "torque")
@@ -93,6 +93,8 @@ def load_model(path: str | Path) -> ModelSpec:
         raise root.error("'world' is reserved for the fixed world; rename the body", "bodies.world")
     if not bodies:
         raise root.error("a model needs at least one body", "bodies")
+    if sim.atol is not None:  # atol.modal may name flexible bodies only
+        _atol(root.table("simulation"), [n for n, b in bodies.items() if b.type != "rigid"])
     joints = {name: parse_joint(sec, bodies, world) for name, sec in root.table("joints", {}).items()}
     forces = {name: parse_force(sec, bodies, world, joints)
               for name, sec in root.table("forces", {}).items()}
@@ -138,6 +140,7 @@ def parse_simulation(sec: Section) -> SimulationSpec:
         second_order=sec.boolean("second_order", True),
         auto_modes_safety=sec.number("auto_modes_safety", 3.0),
         options=_integrator_options(sec, integrator),
+        atol=_atol(sec),
     )
     if not spec.auto_modes_safety >= 1.0:
         raise sec.error(f"expected a safety factor >= 1, got {spec.auto_modes_safety}", "auto_modes_safety")
@@ -145,6 +148,24 @@ def parse_simulation(sec: Section) -> SimulationSpec:
         raise sec.error(f"output_step ({spec.output_step} s) is longer than t_end ({spec.t_end} s)",
                         "output_step")
     return spec
+
+
+def _atol(sec: Section, flexible=None):
+    """``[simulation] atol``: a positive number or a table of coordinate classes
+    (``flexsim.solvers.weights.check_atol``); ``flexible``: the flexible body names that
+    ``atol.modal`` may name (None: checked later, when the bodies are known)."""
+    if "atol" not in sec:
+        return None
+    from flexsim.solvers.weights import check_atol
+
+    raw = sec.raw("atol")
+    try:
+        return check_atol(raw, flexible, where="atol")
+    except FlexsimError as exc:
+        msg = str(exc)
+        key = msg.split(":", 1)[0]
+        detail = msg.split(":", 1)[1].strip() if ":" in msg else msg
+        raise sec.error(detail, key) from None
 
 
 def _integrator_options(sec: Section, integrator: str) -> dict:
@@ -309,9 +330,27 @@ def _modal_body(sec: Section, name, position, rotation, sim: SimulationSpec) -> 
                     sec.path, sec.dotted("sid"), np.array2string(moments, precision=4))
     frames = parse_frames(sec.table("frames", None), reserved=sid.node_names)
     mesh = sec.file("mesh", None)
+    q0, qd0 = _initial_elastic(sec, len(modes), auto)
     return ModalBodySpec(name, position, rotation, frames, sid=sid, sid_path=sid_path, modes=modes,
                          damping=damping, second_order=sec.boolean("second_order", sim.second_order),
-                         mesh=mesh)
+                         mesh=mesh, initial_q=q0, initial_qd=qd0)
+
+
+def _initial_elastic(sec: Section, nq: int, auto: bool):
+    """``initial = { q = [...], qd = [...] }`` of a flexible body: ``(q0, qd0)``, each an
+    array of the ``nq`` selected modes or None (absent: zeros)."""
+    if "initial" not in sec:
+        return None, None
+    init = sec.table("initial")
+    init.check_keys(("q", "qd"))
+    if auto:
+        raise init.error('with modes = "auto" the chosen modes are not known in advance: give the '
+                         "modes explicitly to set an initial elastic state")
+    form = f"{nq} numbers (one per selected mode, in the order of the body's modes)"
+    out = []
+    for key in ("q", "qd"):
+        out.append(init.array(key, shape=(nq,), form=form) if key in init else None)
+    return tuple(out)
 
 
 def _beam_body(sec: Section, name, position, rotation, sim: SimulationSpec) -> BeamBodySpec:
@@ -324,20 +363,23 @@ def _beam_body(sec: Section, name, position, rotation, sim: SimulationSpec) -> B
         import flexsim.beam.parse  # noqa: F401 (availability; _parse_beam uses it)
     except ImportError:
         raise sec.error("beam bodies are not available in this installation (flexsim.beam)", "type") from None
-    for key in ("initial", "velocity", "angular_velocity"):  # accepted by the beam parser, not by flexsim
+    for key in ("velocity", "angular_velocity"):  # accepted by the beam parser, not by flexsim
         if key in sec:
             raise sec.error(f"unknown key {key!r} (bodies have no initial velocity keys; the motion starts "
                             "from the joints' initial values)", key)
-    table = sec.data
-    if is_auto(sec, "a table of ordinals per family, e.g. { bending_xz = [1, 2] }"):
+    table = {k: v for k, v in sec.data.items() if k != "initial"}  # flexsim's, not the beam parser's
+    auto = is_auto(sec, "a table of ordinals per family, e.g. { bending_xz = [1, 2] }")
+    if auto:
         # a one-mode stand-in until the joints and forces give the band (apply_auto_modes);
         # the frames, material and section are the same
         if "damping" in sec and isinstance(sec.raw("damping"), dict):
             raise sec.error('with modes = "auto" the chosen modes are not known in advance: give one '
                             'damping ratio for all of them (damping = 0.01), not a table', "damping")
-        table = {**sec.data, "modes": {"bending_xz": [1]}}
+        table = {**table, "modes": {"bending_xz": [1]}}
     beam = _parse_beam(sec, table, sim)
-    return BeamBodySpec(name, position, rotation, {}, beam=beam, second_order=bool(beam.second_order))
+    q0, qd0 = _initial_elastic(sec, beam.sid.nq, auto)
+    return BeamBodySpec(name, position, rotation, {}, beam=beam, second_order=bool(beam.second_order),
+                        initial_q=q0, initial_qd=qd0)
 
 
 def _parse_beam(sec: Section, table: dict, sim: SimulationSpec):

@@ -84,11 +84,16 @@ class SimulationSpec:
     integrator
         Registry name of the integrator (see ``flexsim.solvers``).
     tolerance
-        Relative and absolute error tolerance of adaptive methods.
+        Relative error tolerance ``rtol`` [-] of adaptive methods.
     step
         Fixed step [s] of fixed-step methods, initial step of adaptive ones.
     output_step
         Time [s] between recorded samples.
+    atol
+        Absolute tolerances: None (automatic per coordinate class), a positive number
+        (every coordinate) or a dict of classes ``translation`` [m], ``rotation`` [rad],
+        ``modal`` (a number or body name -> number); see
+        ``flexsim.solvers.weights``.
     gravity
         Gravitational acceleration [m/s^2] in world axes, shape (3,).
     start
@@ -118,6 +123,7 @@ class SimulationSpec:
     second_order: bool = True
     auto_modes_safety: float = 3.0
     options: dict = field(default_factory=dict)
+    atol: float | dict | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -244,6 +250,9 @@ class ModalBodySpec(_BodyBase):
     modes_reason
         With ``modes = "auto"``: the band, the chosen modes with their frequencies and
         why (for logs and the results' model note); ``""`` for an explicit list.
+    initial_q, initial_qd
+        ``initial = { q = [...], qd = [...] }``: initial modal coordinates and their rates
+        [1/s], shape (nq,), in the order of the selected modes; None = zeros.
     """
 
     sid: "SID" = None  # type: ignore[assignment]
@@ -253,6 +262,8 @@ class ModalBodySpec(_BodyBase):
     second_order: bool = True
     mesh: Path | None = None
     modes_reason: str = ""
+    initial_q: np.ndarray | None = None
+    initial_qd: np.ndarray | None = None
     type = "modal"
 
 
@@ -270,11 +281,16 @@ class BeamBodySpec(_BodyBase):
     modes_reason
         With ``modes = "auto"``: the band and the chosen family ordinals with their
         frequencies; ``""`` for an explicit table.
+    initial_q, initial_qd
+        Initial modal coordinates and rates, shape (nq,), in the order of the beam's
+        modes (families in the order of the ``modes`` table); None = zeros.
     """
 
     beam: object = None
     second_order: bool = True
     modes_reason: str = ""
+    initial_q: np.ndarray | None = None
+    initial_qd: np.ndarray | None = None
     type = "beam"
 
     @property

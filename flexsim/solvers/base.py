@@ -91,7 +91,11 @@ class SolverSettings:
     step
         Fixed step [s] (fixed-step methods) or initial step (adaptive).
     tolerance
-        Relative and absolute error tolerance (adaptive methods; Newton tolerances scale with it).
+        Relative error tolerance ``rtol`` [-] of the adaptive methods.
+    atol
+        Absolute tolerances: None (automatic per coordinate class), a number, or a mapping
+        of classes (:func:`flexsim.solvers.weights.error_weights`). The local error and the
+        Newton corrections are measured in the weighted RMS norm of those weights.
     output_step
         Time [s] between samples.
     max_cpu_time
@@ -104,6 +108,7 @@ class SolverSettings:
     step: float = 1e-3
     tolerance: float = 1e-6
     output_step: float = 0.01
+    atol: object = None
     max_cpu_time: float = math.inf
     options: dict = field(default_factory=dict)
 
@@ -149,6 +154,13 @@ class Integrator:
     def run(self, t0, c0, u0, lam0, on_sample) -> Counters:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def error_weights(self, c0):
+        """The run's :class:`~flexsim.solvers.weights.ErrorWeights` (``settings.tolerance``
+        as rtol, ``settings.atol``), with the length scale at the start ``c0``."""
+        from .weights import error_weights
+
+        return error_weights(self.system, self.settings.tolerance, self.settings.atol, c0)
+
     # ------------------------------------------------------------ helpers
     def check_budget(self, t: float) -> None:
         if time.process_time() - self._cpu0 > self.settings.max_cpu_time:
@@ -182,6 +194,43 @@ def kkt_solve(M, B, f, rhs):
     if not np.all(np.isfinite(sol)):
         raise SimulationError("non-finite accelerations (singular mechanism?)")
     return sol[:n], sol[n:]
+
+
+#: Forces that depend on the multipliers (Coulomb friction, ``mu |N|``): fixed-point
+#: passes until the multipliers change by at most this fraction of their largest value.
+#: The contraction factor is about mu, so from the last accepted state's multipliers a
+#: few passes do; a fixed number of passes (3, before) left ~mu^3 of the lag, an error
+#: that no tolerance controls (the slider crank's friction force stalled at 1e-3).
+LAMBDA_RTOL = 1e-12
+#: Most passes before the fixed point is declared divergent (mu near 1 or above).
+LAMBDA_MAX_PASSES = 60
+
+
+def accelerations_fixed_point(system, t, c, u, B, rhs, lam, passes=None):
+    """``(u', lam, passes)`` of ``[[M, B^T], [B, 0]] [u'; lam] = [f(lam); rhs]``.
+
+    Without force elements that use the multipliers one solve; with them fixed-point
+    passes from ``lam`` until converged (:data:`LAMBDA_RTOL`), or exactly ``passes``
+    passes if given (a frozen-multiplier Jacobian). SimulationError if it does not
+    converge in :data:`LAMBDA_MAX_PASSES`.
+    """
+    if not system.uses_lambda:
+        M, f, _ = system.mass_force(t, c, u, lam)
+        ud, lam = kkt_solve(M, B, f, rhs)
+        return ud, lam, 1
+    n = LAMBDA_MAX_PASSES if passes is None else int(passes)
+    for k in range(1, n + 1):
+        M, f, _ = system.mass_force(t, c, u, lam)
+        ud, lam_new = kkt_solve(M, B, f, rhs)
+        change = float(np.abs(lam_new - lam).max()) if lam_new.size else 0.0
+        lam = lam_new
+        if passes is None and change <= LAMBDA_RTOL * max(float(np.abs(lam).max()), 1e-300):
+            return ud, lam, k
+    if passes is None:
+        raise SimulationError(f"the multiplier-dependent forces (friction) did not converge in "
+                              f"{LAMBDA_MAX_PASSES} fixed-point passes (friction coefficient "
+                              "near or above 1?)", t)
+    return ud, lam, n
 
 
 def state_finite(c, u) -> bool:

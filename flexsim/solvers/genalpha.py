@@ -20,7 +20,9 @@ while Newton converges fast and refreshed when it does not.
 
 Local error estimate (adaptive variant): ``e = h^2 |beta - 1/6| (u'_{n+1} - u'_n)``,
 the leading displacement error of the Newmark family, measured in the weighted RMS
-norm with ``atol = rtol = tolerance``; step factor ``0.9 e^{-1/3}`` in [0.2, 2].
+norm of :mod:`flexsim.solvers.weights` (the multipliers are not error-controlled);
+step factor ``0.9 e^{-1/3}`` in [0.2, 2]. The Newton corrections are measured in the
+same norm.
 
 Event location (adaptive variant, option ``events``, default on): the estimate above
 cannot see a force law that switches inside a step (a stop engaging or releasing), so
@@ -110,14 +112,14 @@ class GenAlpha(Integrator):
         self._base = None
         self._err_prev = 1.0
         self._rejected_last = False
+        self._ew = None  # ErrorWeights, built at the start of the run
 
     # ------------------------------------------------------------------ step
     def _weights(self, c):
-        lay = self.system.layout
-        w = np.full(lay.nv, self.tol + self.tol)  # rotations: scale 1 rad
-        w[lay.ix_x] = self.tol + self.tol * np.abs(c.x).ravel()
-        w[lay.ix_q] = self.tol + self.tol * np.abs(c.q)
-        return w
+        """Position weights ``rtol |y| + atol`` at ``c`` (:mod:`flexsim.solvers.weights`)."""
+        if self._ew is None:
+            self._ew = self.error_weights(c)
+        return self._ew.position(c, self.system.layout)
 
     def _refresh_jacobian(self, t, c, u, ud, lam):
         self.K, self.C = residual_jacobian(self.system, t, c, u, ud, lam)
@@ -232,6 +234,7 @@ class GenAlpha(Integrator):
         s = self.system
         from .initial import accelerations
 
+        self._ew = self.error_weights(c0)
         ud0, lam0 = accelerations(s, t0, c0, u0, lam0)
         a0 = ud0.copy()
         t, c, u, ud, a, lam = t0, c0, u0, ud0, a0, lam0

@@ -15,9 +15,10 @@ Stabilization (option ``stabilization``):
 - ``"none"``: the drift grows freely (for demonstrations).
 
 Friction that needs the normal force starts from the multipliers of the last accepted
-state and takes a few fixed-point passes (``FRICTION_PASSES``) in every right-hand side
-evaluation, which keeps the right side a function of the state within a step (the
-finite-difference Jacobians of scipy's methods need that).
+state and takes fixed-point passes to convergence (``base.LAMBDA_RTOL``) in every
+right-hand side evaluation, which keeps the right side a function of the state (the
+finite-difference Jacobians of scipy's methods need that, and a fixed number of passes
+left an error no tolerance controls).
 
 Event location (option ``events``, default on; not with rk45's ``fixed_step``): after every
 accepted step the switching functions of the force elements
@@ -46,14 +47,11 @@ import numpy as np
 
 from flexsim.errors import SimulationError
 
-from .base import Integrator, kkt_solve, register
+from .base import Integrator, accelerations_fixed_point, register
 from ..mbs.kinematics import Config
 
 log = logging.getLogger(__name__)
 
-#: fixed-point passes for forces that depend on the multipliers (Coulomb friction with
-#: mu |N|): the contraction factor is about mu, so 3 passes leave ~mu^3 of the lag
-FRICTION_PASSES = 3
 
 #: the switch is located when the step across it ends at most this fraction of the step
 #: that found it past the root (rk45; brentq tolerance: a tenth of that)
@@ -149,7 +147,7 @@ class Index1Problem:
         self.i_q = slice(7 * nb, 7 * nb + lay.nq)
         self.i_u = slice(7 * nb + lay.nq, 7 * nb + lay.nq + lay.nv)
         self.lam = np.zeros(system.nc)
-        self.passes = FRICTION_PASSES
+        self.passes = None  # to convergence (base.LAMBDA_RTOL)
         self.cnt = counters
 
     def pack(self, c: Config, u: np.ndarray) -> np.ndarray:
@@ -165,22 +163,19 @@ class Index1Problem:
     def accelerations(self, t, c, u):
         """``(u', lam)``; a pure function of ``(t, c, u)`` and ``self.lam`` (the multipliers
         of the last accepted state): force elements that need the multipliers (friction)
-        start from those and take ``FRICTION_PASSES`` fixed-point passes, so that repeated
-        and finite-difference evaluations within a step see the same function."""
+        start from those and take fixed-point passes to convergence, so that repeated and
+        finite-difference evaluations within a step see the same function."""
         s = self.s
         phi, B, phit, rhs = s.constraints(t, c, u)
         if self.stab == "baumgarte" and phi.size:
             rhs = rhs - 2.0 * self.wb * (B @ u + phit) - self.wb ** 2 * phi
-        lam = self.lam
-        for _ in range(self.passes if s.uses_lambda else 1):
-            M, f, _ = s.mass_force(t, c, u, lam)
-            ud, lam = kkt_solve(M, B, f, rhs)
+        ud, lam, _ = accelerations_fixed_point(s, t, c, u, B, rhs, self.lam, self.passes)
         self.cnt.function_evaluations += 1
         return ud, lam
 
     def jacobian(self, t, y, eps=1e-7):
         """Forward-difference Jacobian of :meth:`rhs` with the multipliers frozen at the
-        accepted state's (one pass instead of ``FRICTION_PASSES``: the coupling dF/dlam of
+        accepted state's (one pass instead of the converged fixed point: the coupling dF/dlam of
         friction, of relative size mu, is left out, which only slows Newton down a little)."""
         saved = self.passes
         self.passes = 1
@@ -259,6 +254,7 @@ class RK45Index1(Integrator):
                              o.get("baumgarte", 20.0), self.counters)
         prob.lam = lam0
         tol = float(self.settings.tolerance)
+        atol = self.error_weights(c0).index1_atol(prob.nb, self.system.layout)
         y = prob.pack(c0, u0)
         t = t0
         h = float(self.settings.step)
@@ -280,7 +276,7 @@ class RK45Index1(Integrator):
                     K.append(prob.rhs(t + _C[i] * hs, yi))
                 y5 = y + hs * sum(b * k for b, k in zip(_B5, K) if b)
                 e = hs * sum((b5 - b4) * k for b5, b4, k in zip(_B5, _B4, K))
-                sc = tol + tol * np.maximum(np.abs(y), np.abs(y5))
+                sc = atol + tol * np.maximum(np.abs(y), np.abs(y5))
                 err = float(np.sqrt(np.mean((e / sc) ** 2)))
                 if not np.isfinite(err):
                     err = 1e10
@@ -358,11 +354,12 @@ class _ScipyIndex1(Integrator):
         prob = Index1Problem(self.system, stab, o.get("baumgarte", 20.0), self.counters)
         prob.lam = lam0
         tol = float(self.settings.tolerance)
+        atol = self.error_weights(c0).index1_atol(prob.nb, self.system.layout)
         cls = getattr(integrate, self.method)
         jac = prob.jacobian if o.get("jacobian", "frozen-lambda") == "frozen-lambda" else None
 
         def start(t, y, t_bound, first_step):
-            return cls(prob.rhs, t, y, t_bound, rtol=tol, atol=tol,
+            return cls(prob.rhs, t, y, t_bound, rtol=tol, atol=atol,
                        first_step=min(first_step, t_bound - t), jac=jac)
 
         solver = start(t0, prob.pack(c0, u0), self.t_end, float(self.settings.step))

@@ -19,7 +19,7 @@ import numpy as np
 
 from flexsim.errors import SimulationError
 
-from .base import kkt_solve
+from .base import accelerations_fixed_point
 
 log = logging.getLogger(__name__)
 
@@ -186,13 +186,12 @@ def assemble_velocities(system, t0, c, u):
     return u - _weighted_lstsq(A, r, w)
 
 
-def accelerations(system, t, c, u, lam_guess=None, iterations=3):
-    """Consistent ``(u', lam)`` at a state (a few fixed-point passes if friction uses lam)."""
+def accelerations(system, t, c, u, lam_guess=None):
+    """Consistent ``(u', lam)`` at a state (fixed-point passes to convergence if friction
+    uses lam: :func:`flexsim.solvers.base.accelerations_fixed_point`)."""
     lam = np.zeros(system.nc) if lam_guess is None else lam_guess
-    for _ in range(iterations if system.uses_lambda else 1):
-        M, f, _ = system.mass_force(t, c, u, lam)
-        _, B, _, rhs = system.constraints(t, c, u)
-        ud, lam = kkt_solve(M, B, f, rhs)  # M u' = f - B^T lam
+    _, B, _, rhs = system.constraints(t, c, u)
+    ud, lam, _ = accelerations_fixed_point(system, t, c, u, B, rhs, lam)  # M u' = f - B^T lam
     return ud, lam
 
 

@@ -187,10 +187,23 @@ def simulation_settings(model, settings: RunSettings):
         v = getattr(settings, name)
         return getattr(sim, name) if v is None else v
 
+    tol = float(pick("tolerance"))
     return Settings(t_end=float(pick("t_end")), integrator=str(pick("integrator")),
-                    tolerance=float(pick("tolerance")), step=float(pick("step")),
+                    tolerance=tol, step=float(pick("step")),
                     output_step=float(pick("output_step")), start=sim.start,
-                    max_cpu_time=float(pick("max_cpu_time")), options=dict(settings.options) or None)
+                    max_cpu_time=float(pick("max_cpu_time")), options=dict(settings.options) or None,
+                    atol=scaled_atol(getattr(sim, "atol", None), tol / float(sim.tolerance)))
+
+
+def scaled_atol(atol, factor: float):
+    """The model's ``atol`` (number or class table) times ``factor``: a sweep over the
+    tolerance scales the model's absolute tolerances with it (automatic ones follow the
+    tolerance by construction)."""
+    if atol is None or factor == 1.0:
+        return atol
+    if isinstance(atol, Mapping):
+        return {k: scaled_atol(v, factor) for k, v in atol.items()}
+    return float(atol) * factor
 
 
 def simulator_runner(model, settings: RunSettings) -> RunOutcome:

@@ -79,8 +79,11 @@ def test_bouncing_ball_climbs_back_to_its_drop_height(events, bound):
     s = _slider(gravity=(-G, 0.0, 0.0), position=[H])
     s.add_force(BumpStop("floor", "rail", lower=0.0, stiffness=kb))
     t_end = 0.33                                   # s: past the first apex (0.296 s), falling again
+    # atol = 1e-5 m: the absolute tolerance these numbers were measured with (the automatic
+    # one, rtol x the 0.1 m length scale, controls the straddling steps 5 x tighter and
+    # shrinks the gap without events to 2.4e-3); the test is about event location
     st, rec = run(s, t_end=t_end, integrator="gen-alpha", tolerance=1e-5, step=1e-3,
-                  output_step=t_end, options={"h_max": 0.1, "events": events})
+                  output_step=t_end, options={"h_max": 0.1, "events": events}, atol=1e-5)
     assert st.status == "ok", st.message
     x, v = rec[-1][1]["joints/rail/position"][0], rec[-1][1]["joints/rail/velocity"][0]
     assert x > 0.0                                 # in free flight: the apex follows exactly
