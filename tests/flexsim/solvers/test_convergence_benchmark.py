@@ -1,0 +1,105 @@
+"""The small-deflection convergence benchmark (``benchmarks/convergence.py``): its
+hand-written minimal-coordinate ODE is the same model as flexsim's absolute-coordinate
+formulation (right-hand sides compared at random states), and flexsim with the model
+file's settings meets the accuracy bar against the ODE's DOP853 solution."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexsim.build import build_system
+from flexsim.mbs.kinematics import Config
+from flexsim.solvers.initial import accelerations
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def _benchmark():
+    spec = importlib.util.spec_from_file_location("convergence_benchmark", ROOT / "benchmarks" / "convergence.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses resolve annotations through sys.modules
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def bench():
+    cv = _benchmark()
+    model, ode = cv.load()
+    return cv, model, ode
+
+
+def _state(system, th, q, thd, qd):
+    lay = system.layout
+    cth, sth = np.cos(th), np.sin(th)
+    R = np.array([[cth, -sth, 0.0], [sth, cth, 0.0], [0.0, 0.0, 1.0]])
+    c = Config(np.zeros((1, 3)), R[None], np.array(q, dtype=float))
+    u = np.zeros(lay.nv)
+    u[lay.ix_th[2]] = thd
+    u[lay.ix_q] = qd
+    return c, u
+
+
+@pytest.mark.parametrize("qscale", [1e-6, 1e-3, 3e-2])
+def test_hand_written_ode_matches_flexsim_at_random_states(bench, qscale):
+    """Accelerations of the two formulations at random consistent states. The largest
+    modal amplitudes (3e-2 m at the tip, far beyond the scene's 1e-6 m) make the
+    q-dependent terms (mdCM.m1, Oe.m1) and the velocity terms (De) large enough to be
+    seen: a term missing or with a wrong sign in either formulation
+    changes the accelerations by far more than the 1e-9 allowed (linear algebra in
+    double precision on a 3 x 3 and a 36 x 36 system agrees to ~1e-13)."""
+    _, model, ode = bench
+    system = build_system(model)
+    system.finalize()
+    rng = np.random.default_rng(15)
+    ix = [system.layout.ix_th[2]] + list(system.layout.ix_q)
+    for _ in range(8):
+        th = rng.uniform(-np.pi, np.pi)
+        q = rng.normal(size=ode.nq) * qscale
+        thd = rng.normal() * 10.0                       # rad/s (the swing reaches 9.9)
+        qd = rng.normal(size=ode.nq) * qscale * 2e3     # about omega_1 x amplitude
+        c, u = _state(system, th, q, thd, qd)
+        phi, B, phit, _ = system.constraints(0.0, c, u)
+        assert np.abs(phi).max() < 1e-15 and np.abs(B @ u + phit).max() < 1e-12  # consistent
+        ud, _ = accelerations(system, 0.0, c, u)
+        a = ode.accelerations(np.concatenate([[th], q, [thd], qd]))
+        scale = np.abs(a).max()
+        assert np.abs(ud[ix] - a).max() < 1e-9 * scale, (ud[ix], a)
+
+
+def test_hand_written_ode_sees_each_term(bench):
+    """The comparison above can fail: dropping any one SID term that this planar motion
+    sees changes the accelerations by more than its tolerance. (For in-plane bending of a
+    bar along x several terms vanish identically: J.m1_zz and Gr_zz since c . P = 0,
+    Cr.m1 and Ge since P_k x P_i = 0 for modes that all move along y.)"""
+    from dataclasses import replace
+
+    _, _, ode = bench
+    y = np.array([0.7, 3e-2, -1e-2, 8.0, 50.0, -20.0])
+    a = ode.accelerations(y)
+    seen = [f for f in ("jzz1", "cr0", "cr1", "md0", "md1", "ct0", "oe0", "oe1", "grzz", "gez", "De",
+                        "Ke") if np.any(getattr(ode, f))]
+    assert {"cr0", "md0", "md1", "ct0", "oe1", "De", "Ke"} <= set(seen)
+    for field in seen:
+        cut = replace(ode, **{field: np.zeros_like(getattr(ode, field))})
+        assert np.abs(cut.accelerations(y) - a).max() > 1e-7 * np.abs(a).max(), field
+
+
+def test_model_file_settings_meet_1e_4_of_every_signal_range(bench):
+    """Issue 15 bar: with the model file's settings (no tolerance given) every signal,
+    the elastic coordinates (~1e-6 m) included, within 1e-4 of its range of the DOP853
+    reference. The reference runs at rtol 1e-9 here (the benchmark script: 1e-12), whose
+    own error is ~1e-9 of the ranges, 1e5 x below the bar."""
+    from flexsim.studies.runs import RunSettings, simulator_runner
+
+    cv, model, ode = bench
+    times, sig, _ = cv.reference(ode, model, rtol=1e-9)
+    out = simulator_runner(model, RunSettings())
+    assert out.status == "ok", out.message
+    errs = cv.errors(times, sig, out)
+    assert max(errs.values()) < 1e-4, errs
