@@ -24,7 +24,7 @@ def _common(p: argparse.ArgumentParser, *, sweep: bool) -> None:
         p.add_argument("--tolerances", nargs="+", type=float, help="tolerances of adaptive methods")
         p.add_argument("--steps", nargs="+", type=float, help="steps [s] of fixed-step methods")
         p.add_argument("--budget", type=float, help="CPU budget [s] per run")
-        p.add_argument("--reference", help="reference method (default: the model's integrator if adaptive)")
+        p.add_argument("--reference", help="reference method (default: the model's integrator if radau-index1 or rk45-index1, else radau-index1)")
         p.add_argument("--reference-tolerance", type=float, help="reference tolerance")
         p.add_argument("--max-reference-error", type=float,
                        help="largest accepted self error of the reference (default 1e-3 of the signal range)")

@@ -100,7 +100,8 @@ class Model:
         t_end, step, output_step, max_cpu_time
             End time, (initial) step, output step and CPU budget [s].
         tolerance
-            Error tolerance of adaptive methods (relative and absolute).
+            Relative error tolerance of adaptive methods (the absolute ones per coordinate
+            follow from it, ``flexsim.solvers.weights``).
         """
         sim = self.spec.simulation
         changes: dict[str, Any] = {}

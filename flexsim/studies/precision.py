@@ -20,7 +20,6 @@ from typing import Callable, Mapping, Sequence
 
 from .metrics import Reference, ReferenceCache, compute_reference, signal_errors, worst
 from .output import finish_chart, fmt_error, machine_info, markdown_table, write_csv, write_json
-from flexsim.errors import FlexsimError
 
 from .runs import Method, RunSettings, is_adaptive, parse_method, scene_name, simulator_runner
 
@@ -29,9 +28,15 @@ log = logging.getLogger(__name__)
 DEFAULT_TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
 #: Fixed-step methods: steps as multiples of the model's step.
 DEFAULT_STEP_FACTORS = (8.0, 4.0, 2.0, 1.0, 0.5)
-DEFAULT_REFERENCE = "gen-alpha"
+DEFAULT_REFERENCE = "radau-index1"
+#: Methods whose error follows the tolerance (tolerance proportionality, order 5), so a
+#: tight run of them converges: the model's own integrator is the reference only if it is
+#: one of these. gen-alpha is not: its per-step estimate makes the global error fall as
+#: tol^(2/3) (on the slider crank gen-alpha at 1e-8 and 1e-9 still differed by 1.0e-3 of
+#: the friction force's range: the reference the study refused).
+CONVERGENT_REFERENCES = ("radau-index1", "rk45-index1")
 #: Reference tolerance as a fraction of the tightest swept tolerance.
-REFERENCE_FACTOR = 1e-2
+REFERENCE_FACTOR = 1e-3
 #: Tightest reference tolerance used (below it round-off dominates the error estimates).
 REFERENCE_MIN_TOLERANCE = 1e-12
 
@@ -144,17 +149,15 @@ def default_reference_settings(model, tolerances, reference: str | Method | None
                                budget: float = math.inf, **common) -> tuple[RunSettings, RunSettings]:
     """Reference and check settings.
 
-    The method is ``reference``, else the model's own integrator if it is
-    adaptive (the scene's author chose one that copes with the scene), else
-    ``DEFAULT_REFERENCE``; the tolerance ``REFERENCE_FACTOR`` x the tightest
-    swept tolerance (floored at ``REFERENCE_MIN_TOLERANCE``), the check 10 x looser.
+    The method is ``reference``, else the model's own integrator if it is one of
+    ``CONVERGENT_REFERENCES`` (the scene's author chose one that copes with the
+    scene), else ``DEFAULT_REFERENCE``; the tolerance ``REFERENCE_FACTOR`` x the
+    tightest swept tolerance (floored at ``REFERENCE_MIN_TOLERANCE``), the check 10 x
+    looser.
     """
     if reference is None:
         own = getattr(getattr(model, "simulation", None), "integrator", None)
-        try:
-            reference = own if own and is_adaptive(own) else DEFAULT_REFERENCE
-        except FlexsimError:
-            reference = DEFAULT_REFERENCE
+        reference = own if own in CONVERGENT_REFERENCES else DEFAULT_REFERENCE
     m = parse_method(reference)
     tol = reference_tolerance
     if tol is None:

@@ -35,7 +35,7 @@ class RunSettings:
     integrator
         Registry name (``flexsim.solvers.available()``).
     tolerance
-        Relative and absolute tolerance of adaptive methods [-].
+        Relative tolerance of adaptive methods [-] (a model's ``atol`` is scaled with it).
     step
         Fixed step [s] (fixed-step methods) or initial step (adaptive).
     max_cpu_time

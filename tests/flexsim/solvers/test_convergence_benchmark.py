@@ -52,7 +52,7 @@ def test_hand_written_ode_matches_flexsim_at_random_states(bench, qscale):
     q-dependent terms (mdCM.m1, Oe.m1) and the velocity terms (De) large enough to be
     seen: a term missing or with a wrong sign in either formulation
     changes the accelerations by far more than the 1e-9 allowed (linear algebra in
-    double precision on a 3 x 3 and a 36 x 36 system agrees to ~1e-13)."""
+    double precision on the two systems agrees to ~1e-13)."""
     _, model, ode = bench
     system = build_system(model)
     system.finalize()
@@ -80,7 +80,7 @@ def test_hand_written_ode_sees_each_term(bench):
     from dataclasses import replace
 
     _, _, ode = bench
-    y = np.array([0.7, 3e-2, -1e-2, 8.0, 50.0, -20.0])
+    y = np.array([0.7, 3e-2, 8.0, 50.0])
     a = ode.accelerations(y)
     seen = [f for f in ("jzz1", "cr0", "cr1", "md0", "md1", "ct0", "oe0", "oe1", "grzz", "gez", "De",
                         "Ke") if np.any(getattr(ode, f))]
