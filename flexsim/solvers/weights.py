@@ -20,8 +20,8 @@ the scale of its coordinate (:func:`error_weights` builds them once per run):
   takes in a mechanism is an inertia load times its compliance, so this scale follows
   the mode's stiffness and mass (a 0.15 kg rod and a 200 kg casting get scales orders
   of magnitude apart, as their deflections are), whatever the mode normalization. A
-  floor keeps it above round-off: the coordinate that moves a point of the body by
-  ``1e-14 L`` (:data:`ROUNDOFF_FLOOR`);
+  floor keeps the atol above round-off: at least the coordinate that moves a point of
+  the body by ``1e-14 L`` (:data:`ROUNDOFF_FLOOR`);
 * velocities (index-1 forms): the position atol times a rate, ``1 / (1 s)`` for rigid
   coordinates and the mode's circular frequency ``omega_k`` for modal ones (an
   oscillation of amplitude A has the speed ``omega A``).
@@ -134,14 +134,14 @@ def body_size(body) -> float:
     return max([float(np.linalg.norm(fr.s0)) for fr in body.frames.values()] + [0.0])
 
 
-def modal_scales(body, L: float) -> np.ndarray:
-    """Scale ``q_ref,k`` of each modal coordinate of a flexible body (module docstring):
-    the largest static response to 1 g along a body axis or to ``g / L_b`` about one,
-    floored at the coordinate that moves the body's farthest-moving point by
-    ``ROUNDOFF_FLOOR * L``; shape (nq,)."""
+def modal_scales(body, L: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(q_ref, floor)`` per modal coordinate of a flexible body (module docstring):
+    ``q_ref`` the largest static response to 1 g along a body axis or to ``g / L_b``
+    about one; ``floor`` the coordinate that moves the body's farthest-moving point by
+    ``ROUNDOFF_FLOOR * L`` (the smallest atol); shapes (nq,)."""
     nq = body.nq
     if nq == 0:
-        return np.zeros(0)
+        return np.zeros(0), np.zeros(0)
     Lb = body_size(body) or L
     loads = np.hstack([G0 * np.asarray(body.Ct0, dtype=float).reshape(nq, 3),
                        (G0 / Lb) * np.asarray(body.Cr0, dtype=float).reshape(nq, 3)])
@@ -156,7 +156,7 @@ def modal_scales(body, L: float) -> np.ndarray:
     # A mode the weight does not load (or a rigid-body mode, Ke = 0): the coordinate that
     # moves a point by L (only the relative part rtol |q| then controls it in practice).
     scale = np.where(scale > 0.0, scale, L / reach)
-    return np.maximum(scale, floor)
+    return scale, floor
 
 
 def modal_frequencies(body) -> np.ndarray:
@@ -247,7 +247,8 @@ def error_weights(system, rtol: float, atol=None, c=None) -> ErrorWeights:
             elif isinstance(modal, float):
                 aq = np.full(nq, modal)
             else:
-                aq = rtol * modal_scales(body, L)
+                scale, floor = modal_scales(body, L)
+                aq = np.maximum(rtol * scale, floor)
             ap[o + 6:o + 6 + nq] = aq
             av[o + 6:o + 6 + nq] = aq * modal_frequencies(body)
             classes[o + 6:o + 6 + nq] = [f"modal:{body.name}"] * nq

@@ -51,6 +51,17 @@ def test_modal_atol_is_rtol_times_the_static_response_to_the_body_weight():
     assert w.classes[lay.ix_q[0]] == "modal:box"
 
 
+def test_modal_atol_stays_above_round_off():
+    """At a tolerance near round-off the modal atol is floored at the coordinate that
+    moves the point by 1e-14 x the length scale (2.5 m; the point moves 1/sqrt(m) per
+    unit q), not rtol x the 0.035 static response."""
+    s = _spring_mass_system(2.0, 800.0)
+    w = error_weights(s, 1e-13)
+    floor = 1e-14 * 2.5 * np.sqrt(2.0)
+    np.testing.assert_allclose(w.atol_position[s.layout.ix_q], floor, rtol=1e-12)
+    assert error_weights(s, 1e-9).atol_position[s.layout.ix_q][0] > 100 * floor
+
+
 def test_a_stiffer_mode_gets_a_proportionally_smaller_atol():
     """The scale follows the compliance: 100 x the stiffness, 1/100 of the atol (what a
     single number in metres for every coordinate cannot do)."""

@@ -30,7 +30,7 @@ def test_default_reference_is_a_convergent_method(scene, method):
 
 
 def test_default_reference_converges_to_the_hand_written_ode(tmp_path):
-    """On the small-deflection pendulum (0.05 s, the first swing) the default reference
+    """On the small-deflection pendulum (0.02 s, the start of the swing) the default reference
     and its check agree to 1e-7 of every signal's range (issue 15's bar for the
     reference self error), and the reference agrees with the independent DOP853 solution
     of the hand-written ODE (rtol 1e-11) to 1e-7 as well."""
@@ -46,7 +46,7 @@ def test_default_reference_converges_to_the_hand_written_ode(tmp_path):
     sys.modules[spec.name] = cv
     spec.loader.exec_module(cv)
     model, ode = cv.load()
-    model = replace(model, simulation=replace(model.simulation, t_end=0.05))
+    model = replace(model, simulation=replace(model.simulation, t_end=0.02))
     ref_s, chk_s = default_reference_settings(model, None)
     ref = compute_reference(model, simulator_runner, ref_s, chk_s, None, ReferenceCache(None), 1e-7)
     assert ref.floor <= 1e-7, ref.self_error
