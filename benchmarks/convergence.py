@@ -318,6 +318,7 @@ def main(argv=None) -> None:
     ap.add_argument("--rows-out", help="write the sweep's rows to this JSON file instead of the docs")
     ap.add_argument("--from-rows", nargs="+", help="write the docs from these JSON files (no runs)")
     ap.add_argument("--budget", type=float, default=300.0, help="CPU budget [s] per run")
+    ap.add_argument("--tolerances", nargs="+", type=float, default=list(TOLERANCES), help="tolerances swept")
     args = ap.parse_args(argv)
     model, ode = load()
     times, sig, ref_cpu = reference(ode, model)
@@ -332,7 +333,7 @@ def main(argv=None) -> None:
     elif args.quick:
         rows = sweep(model, times, sig, methods=("radau-index1", "gen-alpha"), tolerances=(1e-4, 1e-6, 1e-8))
     else:
-        rows = sweep(model, times, sig, methods=args.methods, budget=args.budget)
+        rows = sweep(model, times, sig, methods=args.methods, tolerances=args.tolerances, budget=args.budget)
     if args.rows_out:
         Path(args.rows_out).write_text(json.dumps(rows))
         return

@@ -148,7 +148,10 @@ def modal_scales(body, L: float) -> tuple[np.ndarray, np.ndarray]:
     Ke = np.asarray(body.Ke, dtype=float)
     resp = np.linalg.lstsq(Ke, loads, rcond=1e-12)[0] if np.any(Ke) else np.zeros_like(loads)
     scale = np.abs(resp).max(axis=1)
-    reach = np.zeros(nq)  # largest displacement of a frame per unit modal coordinate [m]
+    # displacement per unit modal coordinate [m]: the largest at a frame (SID node), and at
+    # least the mass-weighted RMS over the body, sqrt(Me_kk / m) (nodes may sit where a mode
+    # does not move, e.g. the pinned ends of a pinned-pinned beam)
+    reach = np.sqrt(np.clip(np.diag(np.asarray(body.Me, dtype=float)), 0.0, None) / body.mass)
     for fr in body.frames.values():
         reach = np.maximum(reach, np.linalg.norm(np.asarray(fr.Phi0, dtype=float), axis=0))
     reach = np.where(reach > 0.0, reach, 1.0)

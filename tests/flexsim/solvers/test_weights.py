@@ -62,6 +62,23 @@ def test_modal_atol_stays_above_round_off():
     assert error_weights(s, 1e-9).atol_position[s.layout.ix_q][0] > 100 * floor
 
 
+def test_pinned_pinned_beam_scale_is_its_static_sag_under_one_g():
+    """The slider crank's conrod: a pinned-pinned steel strip (2 m, 1.7 x 40 mm, bending
+    in the width) whose mode is the exact sine (unit amplitude at mid-span). Its modal
+    response to a uniform 1 g load is 4 rho A g L^4 / (pi^5 E I) (Galerkin on the sine:
+    the load's projection 2 rho A g L / pi over the modal stiffness E I pi^4 / (2 L^3)).
+    Its nodes sit at the pinned ends, where the mode does not move: the round-off floor
+    must not take that for an infinite coordinate (it did: atol 38.6 at any tolerance)."""
+    system = build_system(load_model(ROOT / "examples" / "slider_crank" / "model.toml"))
+    w = error_weights(system, 1e-6)
+    b = [i for i, body in enumerate(system.bodies) if body.name == "conrod"][0]
+    o = system.layout.off[b]
+    E, rho, L, wd, h = 210e9, 7850.0, 2.0, 0.0017055, 0.04
+    A, I = wd * h, h * wd ** 3 / 12.0
+    expected = 4.0 * rho * A * G0 * L ** 4 / (np.pi ** 5 * E * I)   # 0.316 m
+    assert w.atol_position[o + 6] == pytest.approx(1e-6 * expected, rel=1e-6)
+
+
 def test_a_stiffer_mode_gets_a_proportionally_smaller_atol():
     """The scale follows the compliance: 100 x the stiffness, 1/100 of the atol (what a
     single number in metres for every coordinate cannot do)."""
