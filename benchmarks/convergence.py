@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -209,7 +208,9 @@ def write(rows, ref_cpu, dop_rows, out_dir: Path) -> None:
     out_dir = Path(out_dir)
     fig_dir = out_dir / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    machine = f"{platform.machine()}, {platform.processor() or 'cpu'}, Python {platform.python_version()}"
+    from flexsim.studies.output import machine_info
+
+    machine = machine_info()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True)
     groups = (("mechanism", SIGNALS[:2]), ("elastic", SIGNALS[2:]))
     for ax, (title, names) in zip(axes, groups):
@@ -295,16 +296,33 @@ scale):
 ## Reading it
 
 * Error weights per coordinate (`flexsim/solvers/weights.py`, `docs/theory-simulator.md`
-  section 5.4) are what lets the elastic coordinates converge with the mechanism: their
-  absolute tolerance is rtol times the mode's static response to the body's weight.
-* The index-1 methods (`radau-index1`, `rk45-index1`, `bdf-index1`) have tolerance
-  proportionality: the error follows the tolerance (slope about 1) down to 1e-7 of the
-  range and below.
-* `gen-alpha` is second order in the step; its error estimate is a local error per step
+  section 5.4) are what lets the elastic coordinate converge with the mechanism: its
+  absolute tolerance is rtol times the mode's static response to the body's weight
+  (5.0e-6 m here), floored at round-off (3e-16 here, below rtol x 5.0e-6 down to 1e-10).
+* The index-1 methods have tolerance proportionality: the error falls about one decade
+  per decade of tolerance (slopes in the table) and every signal, the elastic coordinate
+  included, is below 1e-7 of its range from tolerance 1e-8 (`radau-index1`) or 1e-9
+  (`rk45-index1`) on. `radau-index1` is the cheapest flexsim method at every error below
+  1e-3; `rk45-index1`
+  is held by the stability limit of the 279 Hz mode (about 2200 steps at any tolerance);
+  `bdf-index1` (scipy's, orders 1-5) converges more slowly (slope 0.9 in the elastic
+  coordinate, below 1e-7 only at 1e-10) and at the highest cost.
+* `gen-alpha` is second order in the step; its estimate is a local error per step
   (`e = h^2 |beta - 1/6| (a_(n+1) - a_n)` against the weights), so the step falls as
-  tol^(1/3) and the global error as tol^(2/3): the slope is about 2/3, and reaching 1e-7
-  of the range takes a tolerance near 1e-10. Use it for speed at moderate accuracy; use
-  `radau-index1` for tight references.
+  tol^(1/3) and the global error as tol^(2/3) at best: the observed slopes are 0.3-0.6
+  (at loose tolerances the step bound `h_max` = output step holds the mechanism signals)
+  and at 1e-10 the elastic coordinate is still 5e-6 off. Use it for speed at moderate
+  accuracy, and
+  `radau-index1` for tight answers and references (the precision study's default
+  reference since issue 15).
+* The hand-written 4-state ODE with DOP853 is cheaper than flexsim at equal error (e.g.
+  1.1 CPU-s for 1.8e-8 against `radau-index1`'s 3.3 CPU-s for 2.3e-8): flexsim assembles a
+  general 12-coordinate constrained system. Closing that gap is issue 15's work-precision
+  item (a DAE integrator), not measured further here. CPU times: a shared 2-core machine
+  under heavy load (several runs at once), so compare them within this table only.
+* With the model file's settings (`radau-index1`, tolerance 1e-6, first row) every signal
+  is within 1e-4 of its range (the issue's bar; tested in
+  `tests/flexsim/solvers/test_convergence_benchmark.py`).
 """
 
 
@@ -330,6 +348,9 @@ def main(argv=None) -> None:
                 if key not in seen:
                     seen.add(key)
                     rows.append((r[0], r[1], r[2], r[3], r[4], {k: float(v) for k, v in r[5].items()}))
+        order = {m: i for i, m in enumerate(METHODS)}
+        rows.sort(key=lambda r: (-1, 0.0) if r[1] is None else (order.get(r[0], len(order)), -r[1]))
+        rows = [r for i, r in enumerate(rows) if r[1] is not None or i == 0]
     elif args.quick:
         rows = sweep(model, times, sig, methods=("radau-index1", "gen-alpha"), tolerances=(1e-4, 1e-6, 1e-8))
     else:

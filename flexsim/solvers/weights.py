@@ -21,7 +21,7 @@ the scale of its coordinate (:func:`error_weights` builds them once per run):
   the mode's stiffness and mass (a 0.15 kg rod and a 200 kg casting get scales orders
   of magnitude apart, as their deflections are), whatever the mode normalization. A
   floor keeps the atol above round-off: at least the coordinate that moves a point of
-  the body by ``1e-14 L`` (:data:`ROUNDOFF_FLOOR`);
+  the body by ``1e-15 L`` (:data:`ROUNDOFF_FLOOR`);
 * velocities (index-1 forms): the position atol times a rate, ``1 / (1 s)`` for rigid
   coordinates and the mode's circular frequency ``omega_k`` for modal ones (an
   oscillation of amplitude A has the speed ``omega A``).
@@ -53,8 +53,9 @@ G0 = 9.80665
 #: Time scale [s] of the rigid-coordinate velocity weights (index-1 forms).
 VELOCITY_TIME_SCALE = 1.0
 #: Smallest modal atol: the coordinate that moves a point of the body by this fraction
-#: of the model's length scale (positions of size L carry a round-off of ~1e-16 L).
-ROUNDOFF_FLOOR = 1e-14
+#: of the model's length scale (positions of size L carry a round-off of 2.2e-16 L; 1e-14
+#: capped the benchmark rod's accuracy at rtol 4e-9, 1e-15 runs clean to rtol 1e-10).
+ROUNDOFF_FLOOR = 1e-15
 
 
 @dataclass(frozen=True, eq=False)

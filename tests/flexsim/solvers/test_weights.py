@@ -53,11 +53,14 @@ def test_modal_atol_is_rtol_times_the_static_response_to_the_body_weight():
 
 def test_modal_atol_stays_above_round_off():
     """At a tolerance near round-off the modal atol is floored at the coordinate that
-    moves the point by 1e-14 x the length scale (2.5 m; the point moves 1/sqrt(m) per
-    unit q), not rtol x the 0.035 static response."""
+    moves the point by ROUNDOFF_FLOOR x the length scale (2.5 m; the point moves
+    1/sqrt(m) per unit q), not rtol x the 0.035 static response."""
+    from flexsim.solvers.weights import ROUNDOFF_FLOOR
+
     s = _spring_mass_system(2.0, 800.0)
-    w = error_weights(s, 1e-13)
-    floor = 1e-14 * 2.5 * np.sqrt(2.0)
+    w = error_weights(s, 1e-16)
+    floor = ROUNDOFF_FLOOR * 2.5 * np.sqrt(2.0)
+    assert 1e-16 * 0.035 < 0.1 * floor
     np.testing.assert_allclose(w.atol_position[s.layout.ix_q], floor, rtol=1e-12)
     assert error_weights(s, 1e-9).atol_position[s.layout.ix_q][0] > 100 * floor
 
