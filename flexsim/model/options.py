@@ -16,6 +16,7 @@ OPTION_RANGES: Mapping[str, tuple[float | None, float | None, str]] = {
     "h_min": (None, None, "a positive step in s"),
     "h_max": (None, None, "a positive step in s"),
     "baumgarte": (0.0, None, "a Baumgarte frequency >= 0 in 1/s"),
+    "max_order": (1, 5, "a BDF order in 1..5"),
 }
 
 _POSITIVE = ("h_min", "h_max")

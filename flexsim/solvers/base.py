@@ -34,7 +34,7 @@ def register(name: str):
 
 def get_integrator(name: str) -> type["Integrator"]:
     """The integrator class registered as ``name``."""
-    from . import genalpha, index1  # noqa: F401  (registration side effect)
+    from . import genalpha, ida, index1  # noqa: F401  (registration side effect)
 
     try:
         return REGISTRY[name]
@@ -75,7 +75,7 @@ def check_options(name: str, options) -> dict:
 
 
 def available() -> list[str]:
-    from . import genalpha, index1  # noqa: F401
+    from . import genalpha, ida, index1  # noqa: F401
 
     return sorted(REGISTRY)
 

@@ -1,0 +1,116 @@
+"""integrator = "ida": SUNDIALS IDA on the stabilized index-2 (GGL) form.
+
+References: the pendulum's energy and its constraints (invariants of the exact solution), a
+Dormand-Prince run at tolerance 1e-12 (error ~1e-11), the small-deflection benchmark's
+hand-written DOP853 ODE (benchmarks/convergence.py), and the half-period contact of a mass
+on a linear stop (tests/flexsim/solvers/test_events_index1.py).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from mech_helpers import pendulum_energy, point_pendulum, run
+from test_events_index1 import _impact
+from test_convergence_benchmark import _benchmark
+
+from flexsim.errors import FlexsimError
+from flexsim.solvers import SolverSettings, available, check_options, get_integrator
+
+
+def _pendulum(tol):
+    st, rec = run(point_pendulum(angle0=-1.0), t_end=1.0, output_step=0.05, integrator="ida",
+                  tolerance=tol)
+    assert st.status == "ok", st.message
+    return st, rec
+
+
+@pytest.fixture(scope="module")
+def reference_angle():
+    st, rec = run(point_pendulum(angle0=-1.0), t_end=1.0, output_step=0.05,
+                  integrator="rk45-index1", tolerance=1e-12, step=1e-3)
+    assert st.status == "ok", st.message
+    return rec[-1][1]["joints/pivot/position"][0]
+
+
+def test_registered():
+    assert "ida" in available()
+    assert get_integrator("ida").adaptive
+
+
+@pytest.mark.parametrize("tol", [1e-5, 1e-8])
+def test_pendulum_invariants(tol):
+    st, rec = _pendulum(tol)
+    E = pendulum_energy([r for _, r in rec])
+    # Energy of the point pendulum (m g L = 9.81 J): the global error of a BDF run is a few
+    # times the tolerance per unit of the state's scale; measured drift 6.1e-4 J at 1e-5 and
+    # 1.2e-6 J at 1e-8, bound 1e3 x tol J (a factor 1.6 to 9 over the measured).
+    assert np.ptp(E) < 1e3 * tol
+    # GGL keeps the positions and velocities on their constraints to round-off at every
+    # step (measured < 1e-27): bound far above round-off, far below the tolerance.
+    assert st.max_position_drift < 1e-10 and st.max_velocity_drift < 1e-10
+
+
+def test_pendulum_converges_to_tight_reference(reference_angle):
+    errs = [abs(_pendulum(tol)[1][-1][1]["joints/pivot/position"][0] - reference_angle)
+            for tol in (1e-5, 1e-8)]
+    # 1000x tighter tolerance: at least 30x smaller error (a BDF of order >= 2 gives more),
+    # and at 1e-8 the final angle (2.14 rad) within 1e-6 rad
+    assert errs[1] < errs[0] / 30
+    assert errs[1] < 1e-6
+
+
+@pytest.fixture(scope="module")
+def bench():
+    cv = _benchmark()
+    model, ode = cv.load()
+    times, sig, _ = cv.reference(ode, model)
+    return cv, model, times, sig
+
+
+@pytest.mark.slow
+def test_small_deflection_benchmark_converges(bench):
+    """Every signal of the small-deflection pendulum (elastic coordinates ~1e-6 m) against
+    the hand-written DOP853 reference, as the tolerance tightens from 1e-5 to 1e-8."""
+    from flexsim.studies.runs import RunSettings, simulator_runner
+
+    cv, model, times, sig = bench
+    errs = []
+    for tol in (1e-5, 1e-8):
+        out = simulator_runner(model, RunSettings(integrator="ida", tolerance=tol, max_cpu_time=600))
+        assert out.ok, out.message
+        errs.append(cv.errors(times, sig, out))
+    for name in cv.SIGNALS:
+        # error relative to the signal's range: 1000x tighter tolerance, at least 30x smaller
+        # error (or at the reference's own floor, 1e-9 of the range), and within 1e-6 at 1e-8
+        e1, e2 = errs[0][name], errs[1][name]
+        assert e2 < max(e1 / 30, 1e-9), f"{name}: {e1:.2e} -> {e2:.2e}"
+        assert e2 < 1e-6, f"{name}: {e2:.2e} at tolerance 1e-8"
+
+
+def test_root_finding_locates_the_stop():
+    # Measured at 1e-6 with events / without: rebound 3.8e-7 / 1.0e-4, penetration 1.2e-5 /
+    # 9.7e-5, duration 7.7e-5 / 4.4e-5. Bounds: the rebound within the tolerance and at
+    # least 30x better than without (measured 260x); penetration 3x the measured and better
+    # than without; duration 3x the measured (the restart at order 1 costs as much as the
+    # switch, as for bdf-index1).
+    st_on, err_on = _impact("ida", True, 1e-6)
+    st_off, err_off = _impact("ida", False, 1e-6)
+    assert st_on.events == 2 and st_off.events == 0      # onset and release
+    assert err_on[0] < 1e-6 and err_off[0] > 30 * err_on[0]
+    assert err_on[1] < 4e-5 and err_on[1] < err_off[1]
+    assert err_on[2] < 3e-4
+
+
+def test_bad_options_name_the_option():
+    with pytest.raises(FlexsimError, match="integrator 'ida' has no option 'rho_inf'"):
+        check_options("ida", {"rho_inf": 0.5})
+    with pytest.raises(FlexsimError, match="option 'events' must be true or false"):
+        check_options("ida", {"events": "yes"})
+    cls = get_integrator("ida")
+    system = point_pendulum()
+    system.finalize()
+    with pytest.raises(FlexsimError, match="option 'max_order' must be an integer in 1..5"):
+        cls(system, SolverSettings(options={"max_order": 6}))
+    with pytest.raises(FlexsimError, match="option 'h_max' must be a positive step"):
+        cls(system, SolverSettings(options={"h_max": -1.0}))
