@@ -36,6 +36,9 @@ def reference_angle():
 def test_registered():
     assert "ida" in available()
     assert get_integrator("ida").adaptive
+    from flexsim.studies.runs import available_integrators
+
+    assert "ida" in available_integrators()  # precision and stability studies sweep the registry
 
 
 @pytest.mark.parametrize("tol", [1e-5, 1e-8])
