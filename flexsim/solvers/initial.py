@@ -25,7 +25,7 @@ from flexsim.errors import SimulationError
 
 from flexsim.mbs.rotation import perpendicular_pair
 
-from .base import accelerations_fixed_point, kkt_solve
+from .base import accelerations_fixed_point
 
 log = logging.getLogger(__name__)
 
