@@ -102,7 +102,7 @@ def stop_on_signals():
 
 def run(args: argparse.Namespace) -> int:
     import flexsim
-    from flexsim.api import RunInterrupted, StopSignal
+    from flexsim.api import RunInterrupted, StopSignal, default_results_path
 
     model = flexsim.load(args.model)
     overrides = dict(integrator=args.integrator, t_end=args.t_end, tolerance=args.tolerance,
@@ -112,7 +112,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         # log lines (e.g. the compile notice of a first run) above the bar, not glued to it
         with stop_on_signals(), (bar.logging() if bar is not None else contextlib.nullcontext()):
-            result = model.run(args.output, **overrides, progress=bar, plot=False if args.no_plot else None)
+            out = args.output if args.output is not None else default_results_path(model.path)  # never memory
+            result = model.run(out, **overrides, progress=bar, plot=False if args.no_plot else None)
     except RunInterrupted as exc:
         if bar is not None:
             bar.close()
