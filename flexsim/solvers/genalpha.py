@@ -20,9 +20,19 @@ while Newton converges fast and refreshed when it does not.
 
 Local error estimate (adaptive variant): ``e = h^2 |beta - 1/6| (u'_{n+1} - u'_n)``,
 the leading displacement error of the Newmark family, measured in the weighted RMS
-norm of :mod:`flexsim.solvers.weights` (the multipliers are not error-controlled);
+norm of :mod:`flexsim.solvers.weights` (the multipliers are not error-controlled; a
+modal coordinate is weighed against the running peak of its body's deflection);
 step factor ``0.9 e^{-1/3}`` in [0.2, 2]. The Newton corrections are measured in the
-same norm.
+same norm. The estimate is O(h^3) only on a consistent state: a constraint residual
+left at the start is closed by the first step like motion (``e`` = the residual, for
+any h), so the consistent start polishes the assembly to round-off.
+
+Option ``run_error`` (default off): the estimate is scaled to the whole run,
+``e sqrt(span / h)`` (``span = t_end - t0``: the run's N = span / h local errors of
+uncorrelated sign add up to ``sqrt(N) e``), step factor ``e^{-1/2.5}``. The tolerance
+then bounds the error at the end of the run rather than that of one step: on the
+pendulum benchmark every signal within 4e-5 of its range at tolerance 1e-6 (local
+control: 1.9e-3), for 6x the steps (docs/convergence.md).
 
 Event location (adaptive variant, option ``events``, default on): the estimate above
 cannot see a force law that switches inside a step (a stop engaging or releasing), so
@@ -81,12 +91,13 @@ class GenAlpha(Integrator):
     ``h_min``, ``h_max`` [s] (default: the output step), ``project_velocities`` = True,
     ``extrapolate`` = True (predictor), ``dense_output`` = False (samples interpolated instead
     of steps clipped to the output times; off by default, see docs/theory-simulator.md),
-    ``events`` = True (switches of nonsmooth force laws located in time, module docstring))."""
+    ``events`` = True (switches of nonsmooth force laws located in time, module docstring),
+    ``run_error`` = False (the error estimate scaled to the run, module docstring))."""
 
     adaptive = True
     OPTIONS = {"rho_inf": "number", "max_newton": "integer", "h_min": "number", "h_max": "number",
                "project_velocities": "bool", "extrapolate": "bool", "dense_output": "bool",
-               "events": "bool"}
+               "events": "bool", "run_error": "bool"}
 
     def __init__(self, system, settings):
         super().__init__(system, settings)
@@ -113,13 +124,18 @@ class GenAlpha(Integrator):
         self._err_prev = 1.0
         self._rejected_last = False
         self._ew = None  # ErrorWeights, built at the start of the run
+        self._qpeak = None  # running peak of each modal coordinate's body deflection
+        self.run_error = bool(o.get("run_error", False)) and self.adaptive
+        # exponent of h in the controlled error: 3 (local) or 2.5 (scaled to the run)
+        self._order = 2.5 if self.run_error else 3.0
+        self._span = max(self.t_end, 0.0)
 
     # ------------------------------------------------------------------ step
     def _weights(self, c):
         """Position weights ``rtol |y| + atol`` at ``c`` (:mod:`flexsim.solvers.weights`)."""
         if self._ew is None:
             self._ew = self.error_weights(c)
-        return self._ew.position(c, self.system.layout)
+        return self._ew.position(c, self.system.layout, self._qpeak)
 
     def _refresh_jacobian(self, t, c, u, ud, lam):
         self.K, self.C = residual_jacobian(self.system, t, c, u, ud, lam)
@@ -226,8 +242,12 @@ class GenAlpha(Integrator):
             return u
 
     def _error(self, h, ud0, ud1, c1):
+        """Weighted error of a step of length ``h`` scaled to the run (module docstring):
+        the local estimate times ``sqrt(span / h)``, or the local estimate alone when the
+        option ``run_error`` is off."""
         e = h * h * abs(self.beta - 1.0 / 6.0) * (ud1 - ud0)
-        return float(np.sqrt(np.mean((e / self._weights(c1)) ** 2))) if e.size else 0.0
+        local = float(np.sqrt(np.mean((e / self._weights(c1)) ** 2))) if e.size else 0.0
+        return local * np.sqrt(max(self._span / h, 1.0)) if self.run_error else local
 
     # ------------------------------------------------------------------- run
     def run(self, t0, c0, u0, lam0, on_sample):
@@ -235,6 +255,8 @@ class GenAlpha(Integrator):
         from .initial import accelerations
 
         self._ew = self.error_weights(c0)
+        self._qpeak = self._ew.modal_size(c0.q)
+        self._span = max(self.t_end - t0, 0.0)
         ud0, lam0 = accelerations(s, t0, c0, u0, lam0)
         a0 = ud0.copy()
         t, c, u, ud, a, lam = t0, c0, u0, ud0, a0, lam0
@@ -274,7 +296,8 @@ class GenAlpha(Integrator):
             if self.adaptive and err > 1.0:
                 self.counters.rejected_steps += 1
                 self._rejected_last = True
-                h = self._reduce(h_try, max(0.2, 0.9 * err ** (-1.0 / 3.0)), t, "error test failed")
+                h = self._reduce(h_try, max(0.2, 0.9 * err ** (-1.0 / self._order)), t,
+                                 "error test failed")
                 continue
             switched = False
             if g.size:
@@ -296,13 +319,15 @@ class GenAlpha(Integrator):
                 k_out = self._dense_samples(touts, k_out, t, h_try, c, u, ud, lam, c1, u1, ud1,
                                             lam1, on_sample)
             t, c, u, ud, a, lam = t + h_try, c1, u1, ud1, a1, lam1
+            self._qpeak = np.maximum(self._qpeak, self._ew.modal_size(c.q))
             self.counters.steps += 1
             s.accept(t, c, u)
             if self.adaptive:
                 # PI step-size control (Gustafsson): the estimate of index-3 gen-alpha is
                 # noisy after step changes, the integral part damps the zig-zag.
                 e = max(err, 1e-10)
-                fac = 0.9 * e ** (-0.7 / 3.0) * (self._err_prev / e) ** (0.4 / 3.0)
+                k = self._order
+                fac = 0.9 * e ** (-0.7 / k) * (self._err_prev / e) ** (0.4 / k)
                 fac = min(1.5 if self._rejected_last else 2.0, max(0.2, fac))
                 if self._rejected_last:
                     fac = min(fac, 1.0)

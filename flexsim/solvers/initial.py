@@ -151,18 +151,16 @@ def assemble_positions(system, t0, c, tol=1e-10, maxit=50):
         log.info("%d initial joint coordinate(s) follow from the others (closed loop) and are "
                  "not imposed", G.shape[0] - len(keep))
     for it in range(maxit):
-        ev = system.evaluate(t0, c)
-        phi, B, _, _ = ev.constraints(full=True)
-        G, val, tgt, ang = _target_rows(system, ev, "position")
-        dv = val - tgt
-        dv[ang] = _wrap(dv[ang])
-        A = np.vstack([B, G[keep]])
-        r = np.concatenate([phi, dv[keep]])
+        A, r = _assembly_residual(system, t0, c, keep)
         err = float(np.abs(r).max(initial=0.0))
         if not np.isfinite(err):
             raise SimulationError("initial assembly diverged (non-finite positions)", t0)
         if err < tol:
-            return c, it
+            # Polish to round-off: an integrator meets the constraints to its own (weighted)
+            # Newton tolerance from the first step on, and a residual left here (1e-13 m
+            # after a 1e-10 stop) would be corrected inside that step as if it were motion:
+            # an acceleration of residual / h^2, an error estimate that does not fall with h.
+            return _polish(system, t0, c, keep, w, err), it
         delta = _weighted_lstsq(A, -r, w)
         # Damp huge first steps (a poor guess) to stay in Newton's basin.
         step = float(np.abs(delta[system.layout.ix_th]).max(initial=0.0))
@@ -178,6 +176,38 @@ def assemble_positions(system, t0, c, tol=1e-10, maxit=50):
         f"after {maxit} Newton steps; violated rows {', '.join(r for _, r in rows)} of joint(s) "
         f"{joints}): the joints contradict each other, or check the initial guesses, frames "
         "and axes", t0)
+
+
+#: Extra Newton steps of the position assembly after its tolerance is met (quadratic
+#: convergence: one or two reach round-off).
+POLISH_STEPS = 3
+
+
+def _assembly_residual(system, t0, c, keep):
+    """``(A, r)``: the assembly's Jacobian (constraint rows, then the honored targets
+    ``keep``) and residual at ``c``."""
+    ev = system.evaluate(t0, c)
+    phi, B, _, _ = ev.constraints(full=True)
+    G, val, tgt, ang = _target_rows(system, ev, "position")
+    dv = val - tgt
+    dv[ang] = _wrap(dv[ang])
+    return np.vstack([B, G[keep]]), np.concatenate([phi, dv[keep]])
+
+
+def _polish(system, t0, c, keep, w, err):
+    """``c`` after up to :data:`POLISH_STEPS` further Newton steps of the assembly, each
+    kept only while it halves the largest residual ``err`` (it stalls at round-off)."""
+    A, r = _assembly_residual(system, t0, c, keep)
+    for _ in range(POLISH_STEPS):
+        if err == 0.0:
+            break
+        trial = c.retract(_weighted_lstsq(A, -r, w), system.layout)
+        A_new, r_new = _assembly_residual(system, t0, trial, keep)
+        e_new = float(np.abs(r_new).max(initial=0.0))
+        if not e_new < 0.5 * err:
+            break
+        c, A, r, err = trial, A_new, r_new, e_new
+    return c
 
 
 def assemble_velocities(system, t0, c, u):

@@ -82,13 +82,34 @@ class ErrorWeights:
     atol_velocity: np.ndarray
     length_scale: float
     classes: tuple[str, ...]
+    q_reach: np.ndarray = None
+    q_groups: tuple[tuple[int, int], ...] = ()
 
-    def position(self, c, layout) -> np.ndarray:
+    def modal_size(self, q: np.ndarray) -> np.ndarray:
+        """Per modal coordinate (shape of ``q``): the deformation of its body, ``D_b =
+        max_j |q_j| r_j`` (``r_j`` [m] the displacement per unit coordinate, the reach of
+        :func:`modal_scales`), over ``r_k``: the coordinate that moves a point by the body's
+        present deflection."""
+        out = np.abs(q).astype(float)
+        if self.q_reach is None:
+            return out
+        for a, b in self.q_groups:
+            d = float(np.max(np.abs(q[a:b]) * self.q_reach[a:b], initial=0.0))
+            out[a:b] = d / self.q_reach[a:b]
+        return out
+
+    def position(self, c, layout, peak=None) -> np.ndarray:
         """Weights ``rtol |y| + atol`` of the position coordinates at configuration ``c``
-        (rotations: ``|y|`` = 1 rad), shape (nv,)."""
+        (rotations: ``|y|`` = 1 rad), shape (nv,). A modal coordinate's ``|y|`` is its
+        body's deflection (:meth:`modal_size`), or its running peak ``peak`` (same shape
+        as ``c.q``) when that is larger: the error of a body's displacement field is
+        measured against the size of that field, not against each mode's own share."""
         w = self.atol_position + self.rtol * self._rot_unit
         w[layout.ix_x] += self.rtol * np.abs(c.x).ravel()
-        w[layout.ix_q] += self.rtol * np.abs(c.q)
+        size = self.modal_size(c.q)
+        if peak is not None:
+            size = np.maximum(size, peak)
+        w[layout.ix_q] += self.rtol * size
         return w
 
     def velocity(self, u: np.ndarray) -> np.ndarray:
@@ -149,18 +170,23 @@ def modal_scales(body, L: float) -> tuple[np.ndarray, np.ndarray]:
     Ke = np.asarray(body.Ke, dtype=float)
     resp = np.linalg.lstsq(Ke, loads, rcond=1e-12)[0] if np.any(Ke) else np.zeros_like(loads)
     scale = np.abs(resp).max(axis=1)
-    # displacement per unit modal coordinate [m]: the largest at a frame (SID node), and at
-    # least the mass-weighted RMS over the body, sqrt(Me_kk / m) (nodes may sit where a mode
-    # does not move, e.g. the pinned ends of a pinned-pinned beam)
-    reach = np.sqrt(np.clip(np.diag(np.asarray(body.Me, dtype=float)), 0.0, None) / body.mass)
-    for fr in body.frames.values():
-        reach = np.maximum(reach, np.linalg.norm(np.asarray(fr.Phi0, dtype=float), axis=0))
-    reach = np.where(reach > 0.0, reach, 1.0)
+    reach = modal_reach(body)
     floor = ROUNDOFF_FLOOR * L / reach
     # A mode the weight does not load (or a rigid-body mode, Ke = 0): the coordinate that
     # moves a point by L (only the relative part rtol |q| then controls it in practice).
     scale = np.where(scale > 0.0, scale, L / reach)
     return scale, floor
+
+
+def modal_reach(body) -> np.ndarray:
+    """Displacement [m] per unit modal coordinate, shape (nq,): the largest at a frame (SID
+    node), and at least the mass-weighted RMS over the body, ``sqrt(Me_kk / m)`` (nodes may
+    sit where a mode does not move, e.g. the pinned ends of a pinned-pinned beam); 1 where
+    both are zero."""
+    reach = np.sqrt(np.clip(np.diag(np.asarray(body.Me, dtype=float)), 0.0, None) / body.mass)
+    for fr in body.frames.values():
+        reach = np.maximum(reach, np.linalg.norm(np.asarray(fr.Phi0, dtype=float), axis=0))
+    return np.where(reach > 0.0, reach, 1.0)
 
 
 def modal_frequencies(body) -> np.ndarray:
@@ -231,6 +257,8 @@ def error_weights(system, rtol: float, atol=None, c=None) -> ErrorWeights:
     ap = np.empty(lay.nv)
     av = np.empty(lay.nv)
     classes = [""] * lay.nv
+    reach = np.ones(int(sum(b.nq for b in system.bodies)))
+    groups = []
     given = atol if isinstance(atol, Mapping) else {}
     scalar = atol if isinstance(atol, float) else None
     ax = scalar if scalar is not None else given.get("translation", rtol * L)
@@ -254,6 +282,9 @@ def error_weights(system, rtol: float, atol=None, c=None) -> ErrorWeights:
                 scale, floor = modal_scales(body, L)
                 aq = np.maximum(rtol * scale, floor)
             ap[o + 6:o + 6 + nq] = aq
+            qo = int(lay.qoff[b])
+            reach[qo:qo + nq] = modal_reach(body)
+            groups.append((qo, qo + nq))
             av[o + 6:o + 6 + nq] = aq * modal_frequencies(body)
             classes[o + 6:o + 6 + nq] = [f"modal:{body.name}"] * nq
-    return ErrorWeights(rtol, ap, av, L, tuple(classes))
+    return ErrorWeights(rtol, ap, av, L, tuple(classes), reach, tuple(groups))

@@ -103,3 +103,59 @@ def test_model_file_settings_meet_1e_4_of_every_signal_range(bench):
     assert out.status == "ok", out.message
     errs = cv.errors(times, sig, out)
     assert max(errs.values()) < 1e-4, errs
+
+
+@pytest.fixture(scope="module")
+def reference(bench):
+    """DOP853 at rtol 1e-10: its own error ~1e-10 of the ranges, 1e4 x below the errors
+    the tests below compare."""
+    cv, model, ode = bench
+    times, sig, _ = cv.reference(ode, model, rtol=1e-10)
+    return times, sig
+
+
+def _order(e1, n1, e2, n2):
+    """Observed order in the step: -d log(error) / d log(mean step) between two runs."""
+    return float(np.log(e1 / e2) / np.log(n2 / n1))
+
+
+def test_gen_alpha_converges_at_second_order(bench, reference):
+    """gen-alpha is second order in h (Arnold & Bruls 2007). Positions: fixed steps of
+    2, 1 and 0.5 ms (measured order 2.0; their error has no start-up transient, the
+    output samples are the step ends). Elastic coordinate: the adaptive method at
+    tolerance 1e-7 and 1e-8 (its error is set by the 1.2 kHz start-up ringing, where
+    the steps are controlled: measured order 2.1, the steps double per decade of
+    tolerance). 1.5 leaves room for the step sequence of another machine's rounding."""
+    from flexsim.studies.runs import RunSettings, simulator_runner
+
+    cv, model, _ = bench
+    times, sig = reference
+    pos = "joints.pivot.position"
+    fixed = []
+    for h in (2e-3, 1e-3, 5e-4):
+        out = simulator_runner(model, RunSettings(integrator="gen-alpha-fixed", step=h))
+        assert out.status == "ok", out.message
+        fixed.append((cv.errors(times, sig, out)[pos], out.stats["steps"]))
+    for (e1, n1), (e2, n2) in zip(fixed, fixed[1:]):
+        assert _order(e1, n1, e2, n2) > 1.5, fixed
+    adaptive = []
+    for tol in (1e-7, 1e-8):
+        out = simulator_runner(model, RunSettings(integrator="gen-alpha", tolerance=tol))
+        assert out.status == "ok", out.message
+        adaptive.append((cv.errors(times, sig, out)["bodies.rod.q.1"], out.stats["steps"]))
+    assert _order(*adaptive[0], *adaptive[1]) > 1.5, adaptive
+
+
+def test_gen_alpha_run_error_meets_the_bar_at_the_default_tolerance(bench, reference):
+    """With ``run_error`` (the estimate scaled to the run) gen-alpha at the default
+    tolerance 1e-6 holds every signal within 1e-4 of its range (measured: 3.8e-5 for the
+    elastic coordinate, 5.4e-6 for the angle); local control gives 2.0e-3 there."""
+    from flexsim.studies.runs import RunSettings, simulator_runner
+
+    cv, model, _ = bench
+    times, sig = reference
+    out = simulator_runner(model, RunSettings(integrator="gen-alpha", tolerance=1e-6,
+                                              options={"run_error": True}))
+    assert out.status == "ok", out.message
+    errs = cv.errors(times, sig, out)
+    assert max(errs.values()) < 1e-4, errs

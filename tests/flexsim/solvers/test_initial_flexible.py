@@ -80,3 +80,22 @@ def test_in_plane_modes_do_not_warn(caplog):
     with caplog.at_level(logging.WARNING, logger="flexsim.simulate"):
         initial_state(s)
     assert not [r for r in caplog.records if r.levelno >= logging.WARNING]
+
+
+
+def test_assembly_is_polished_to_round_off():
+    # Issue 15: the assembly stopped at its 1e-10 tolerance and left 2.1e-13 m in the
+    # engine's loop (measured); the first integrator step then closed that gap as if it
+    # were motion (an acceleration of residual / h^2), so gen-alpha's error estimate at
+    # t = 0 did not fall with h and the run failed with a step-size underflow. After the
+    # polish the residual is round-off of the positions: 1e-15 m is ~4 ulp of the 0.3 m
+    # loop (5.6e-17 m per ulp), two orders below the old stop (1e-18 m is measured).
+    from pathlib import Path
+
+    from flexsim.build import build_system
+    from flexsim.model import load_model
+
+    model = Path(__file__).resolve().parents[3] / "examples" / "engine" / "model.toml"
+    s = build_system(load_model(model))
+    c, _, _ = initial_state(s)
+    assert float(np.abs(s.constraints(0.0, c, full=True)[0]).max()) < 1e-15

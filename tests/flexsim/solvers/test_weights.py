@@ -165,3 +165,35 @@ def test_friction_accelerations_satisfy_the_coulomb_law_with_their_own_normal_fo
     # 7e-6 of the guide's normal force) 1e5 x the converged residual (~3e-11 N)
     _, lam3, _ = accelerations_fixed_point(system, t, c, u, B, rhs, np.zeros(system.nc), passes=3)
     assert np.abs(lam3 - lam).max() > 1e3 * max(np.abs(lam2 - lam).max(), 1e-13)
+
+
+def test_modal_weight_follows_the_body_deflection_and_its_running_peak():
+    """Norm control per flexible body (issue 15): a mode that carries a small share of a
+    body's deflection D = max_j |q_j| r_j (r_j the displacement per unit coordinate) is
+    weighed against D, not against its own value, so a quiet mode (or one passing through
+    zero) does not cut the step while the body bends by D in another mode. Reference:
+    the definition, with r_j from the SID's node shapes (the tip of a cantilever)."""
+    from flexsim.mbs.lumped import lumped_beam_sid
+    from flexsim.mbs.kinematics import Config
+    from flexsim.solvers.weights import modal_reach
+
+    s = System(gravity=[0.0, -9.81, 0.0])
+    sid = lumped_beam_sid(length=1.0, n_elements=6, width=0.01, height=0.03, n_modes=2)
+    s.add_body(ModalBody("rod", sid))
+    s.finalize()
+    rtol = 1e-6
+    w = error_weights(s, rtol)
+    r = modal_reach(s.bodies[0])
+    # the reach is at least the tip's displacement per unit coordinate
+    tip = max(np.linalg.norm(fr.Phi0, axis=0)[0] for fr in s.bodies[0].frames.values())
+    assert r[0] >= tip > 0
+    c0 = s.initial_config()
+    c = Config(c0.x, c0.R, np.array([2e-3, 0.0]))
+    lay = s.layout
+    D = 2e-3 * r[0]
+    wq = w.position(c, lay)[lay.ix_q]
+    np.testing.assert_allclose(wq, w.atol_position[lay.ix_q] + rtol * D / r, rtol=1e-12)
+    # a running peak above the present deflection replaces it
+    peak = 10.0 * D / r
+    wq = w.position(c, lay, peak)[lay.ix_q]
+    np.testing.assert_allclose(wq, w.atol_position[lay.ix_q] + rtol * peak, rtol=1e-12)

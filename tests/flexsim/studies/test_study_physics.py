@@ -5,6 +5,7 @@ Small models (``study_models``) and short runs, so each test takes a few seconds
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 
@@ -49,7 +50,7 @@ def test_explicit_method_on_a_stiff_beam_is_bound_by_stability_and_stops_at_its_
     assert 6000 < f_max < 7000 and 950 < sm.stiff_first_frequency() < 1100
     omega_max = 2 * math.pi * f_max
     runs = {tol: simulator_runner(model, RunSettings(integrator="rk45-index1", tolerance=tol, max_cpu_time=0.7))
-            for tol in (1e-2, 1e-5)}
+            for tol in (1e-2, 1e-3)}
     rate = {}
     for tol, out in runs.items():
         assert out.status == "failed" and classify(out)[0] == "budget", out.message
@@ -57,10 +58,17 @@ def test_explicit_method_on_a_stiff_beam_is_bound_by_stability_and_stops_at_its_
         assert 0 < t_stop < 0.1 and np.all(np.isfinite(out.signals["bodies.bar.q.1"]))
         rate[tol] = out.stats["steps"] / t_stop
         assert rate[tol] > omega_max / 5.0
-    # stability-bound, not accuracy-bound: 1000 x looser tolerance buys less than a factor 2 in steps
-    assert rate[1e-2] > 0.5 * rate[1e-5]
-    ga = simulator_runner(model, RunSettings(integrator="gen-alpha", tolerance=1e-3, max_cpu_time=10.0))
-    # it takes one step per 1 ms output sample here: 40 x fewer than the explicit method
+    # stability-bound, not accuracy-bound: 10 x looser tolerance buys less than 1.33 x fewer
+    # steps (an accuracy-bound rk45 would take 10^(1/5) = 1.6 x fewer; measured 1.1 x).
+    # (Since issue 15 the modes' own errors are weighed (flexsim/solvers/weights.py), so
+    # from about 1e-4 on the 6.5 kHz mode's accuracy, not stability, sets the step: 2x the
+    # rate at 1e-5, measured; the pair of tolerances stays on the stability side.)
+    assert rate[1e-2] > 0.75 * rate[1e-3]
+    # gen-alpha with the modes' errors left unweighed (atol 1 in modal units: the ringing is
+    # not resolved, as for every method before issue 15) steps over them: one step per 1 ms
+    # output sample here, 40 x fewer than the explicit method, which is held by stability
+    loose = dataclasses.replace(model, simulation=dataclasses.replace(model.simulation, atol={"modal": 1.0}))
+    ga = simulator_runner(loose, RunSettings(integrator="gen-alpha", tolerance=1e-3, max_cpu_time=10.0))
     assert ga.ok and ga.stats["steps"] / 0.1 < min(rate.values()) / 20.0
 
 
@@ -131,12 +139,15 @@ def test_first_order_spinning_beam_is_grossly_wrong(tmp_path):
 
 def test_stability_map_of_the_stiff_beam(tmp_path):
     model = flexsim.load(sm.stiff_beam_pendulum(tmp_path, t_end=0.05)).spec
-    smap = stability_study(model, integrators=["gen-alpha", "rk45-index1"], tolerances=[1e-2, 1e-4], budget=0.5,
+    # budget 1.5 s: rk45 reaches t = 0.019 s of 0.05 in it (stability-bound, measured);
+    # gen-alpha at 1e-2 needs 0.4 s. (Since issue 15 gen-alpha at 1e-4 weighs the 1 and
+    # 6.5 kHz modes' own errors and resolves their ringing: 2.8k steps, about the budget.)
+    smap = stability_study(model, integrators=["gen-alpha", "rk45-index1"], tolerances=[1e-2, 1e-4], budget=1.5,
                            reference="gen-alpha", reference_tolerance=1e-7, cache_dir=tmp_path / "cache",
                            wrong_threshold=0.05)
     got = {(c.method, c.setting): c.verdict for c in smap.cells}
     assert got[("rk45-index1", 1e-2)] == "budget" and got[("rk45-index1", 1e-4)] == "budget"
-    assert got[("gen-alpha", 1e-4)] == "ok"
+    assert got[("gen-alpha", 1e-2)] == "ok"
     paths = write_stability(smap, tmp_path / "out")
     assert "budget" in paths["md"].read_text() and paths["png"].is_file()
 
