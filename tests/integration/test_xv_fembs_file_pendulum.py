@@ -41,20 +41,29 @@ def setup(tmp_path_factory):
     return d, sid, res
 
 
-def test_energy_is_conserved_without_damping(setup):
-    _, sid, res = setup
+def _drift(res, sid):
     e = energies(res, sid)
     total = e.sum(axis=1)
     swing = e[:, 0].max()  # kinetic energy at the bottom = the energy that moves
-    drift = np.abs(total - total[0]).max() / swing
-    elastic = e[:, 2].max() / swing
+    return np.abs(total - total[0]).max() / swing, e[:, 2].max() / swing, swing
+
+
+def test_energy_is_conserved_without_damping(setup):
+    d, sid, res = setup
+    drift, elastic, swing = _drift(res, sid)
     print(f"FEMBS pendulum: swing energy {swing:.4f} J, max |E - E0| / swing {drift:.2e}, "
           f"max elastic energy / swing {elastic:.2e}, steps {res.stats.steps}")
-    # gen-alpha dissipates a little (numerical damping of the 50-60 Hz modes), in proportion to the
-    # tolerance (1e-7): measured 2e-6 (1.4e-5 at tolerance 1e-6). 2e-5 allowed.
-    assert drift < 2e-5
-    # the elastic energy is really in play: leaving it out would break the balance 100 times over
-    assert elastic > 100 * drift
+    # gen-alpha dissipates a little (numerical damping of the 50-60 Hz modes, which hold 3e-3 of
+    # the swing energy). Measured 5.9e-5 at tolerance 1e-7 and 2.3e-5 at 1e-8 since issue 15's
+    # error weights (2e-6 before, with atol = 1e-7 for every coordinate; the weights now follow
+    # each coordinate's scale, so the steps differ). Bound: 1e-4, 1/30 of the elastic energy ...
+    assert drift < 1e-4
+    # ... and the loss falls as the tolerance tightens (energy is conserved in the limit):
+    # 2.5 x less per decade measured, 1.5 x required
+    tight, _, _ = _drift(run(d, scene("damping = 0.0", tolerance=1e-8), "undamped_tight"), sid)
+    assert tight < drift / 1.5
+    # the elastic energy is really in play: leaving it out would break the balance 30 times over
+    assert elastic > 30 * drift
 
 
 def test_small_angle_period_is_the_compound_pendulum(setup):
