@@ -25,7 +25,7 @@ from flexsim.errors import SimulationError
 
 from flexsim.mbs.rotation import perpendicular_pair
 
-from .base import kkt_solve
+from .base import accelerations_fixed_point
 
 log = logging.getLogger(__name__)
 
@@ -151,18 +151,16 @@ def assemble_positions(system, t0, c, tol=1e-10, maxit=50):
         log.info("%d initial joint coordinate(s) follow from the others (closed loop) and are "
                  "not imposed", G.shape[0] - len(keep))
     for it in range(maxit):
-        ev = system.evaluate(t0, c)
-        phi, B, _, _ = ev.constraints(full=True)
-        G, val, tgt, ang = _target_rows(system, ev, "position")
-        dv = val - tgt
-        dv[ang] = _wrap(dv[ang])
-        A = np.vstack([B, G[keep]])
-        r = np.concatenate([phi, dv[keep]])
+        A, r = _assembly_residual(system, t0, c, keep)
         err = float(np.abs(r).max(initial=0.0))
         if not np.isfinite(err):
             raise SimulationError("initial assembly diverged (non-finite positions)", t0)
         if err < tol:
-            return c, it
+            # Polish to round-off: an integrator meets the constraints to its own (weighted)
+            # Newton tolerance from the first step on, and a residual left here (1e-13 m
+            # after a 1e-10 stop) would be corrected inside that step as if it were motion:
+            # an acceleration of residual / h^2, an error estimate that does not fall with h.
+            return _polish(system, t0, c, keep, w, err), it
         delta = _weighted_lstsq(A, -r, w)
         # Damp huge first steps (a poor guess) to stay in Newton's basin.
         step = float(np.abs(delta[system.layout.ix_th]).max(initial=0.0))
@@ -180,6 +178,38 @@ def assemble_positions(system, t0, c, tol=1e-10, maxit=50):
         "and axes", t0)
 
 
+#: Extra Newton steps of the position assembly after its tolerance is met (quadratic
+#: convergence: one or two reach round-off).
+POLISH_STEPS = 3
+
+
+def _assembly_residual(system, t0, c, keep):
+    """``(A, r)``: the assembly's Jacobian (constraint rows, then the honored targets
+    ``keep``) and residual at ``c``."""
+    ev = system.evaluate(t0, c)
+    phi, B, _, _ = ev.constraints(full=True)
+    G, val, tgt, ang = _target_rows(system, ev, "position")
+    dv = val - tgt
+    dv[ang] = _wrap(dv[ang])
+    return np.vstack([B, G[keep]]), np.concatenate([phi, dv[keep]])
+
+
+def _polish(system, t0, c, keep, w, err):
+    """``c`` after up to :data:`POLISH_STEPS` further Newton steps of the assembly, each
+    kept only while it halves the largest residual ``err`` (it stalls at round-off)."""
+    A, r = _assembly_residual(system, t0, c, keep)
+    for _ in range(POLISH_STEPS):
+        if err == 0.0:
+            break
+        trial = c.retract(_weighted_lstsq(A, -r, w), system.layout)
+        A_new, r_new = _assembly_residual(system, t0, trial, keep)
+        e_new = float(np.abs(r_new).max(initial=0.0))
+        if not e_new < 0.5 * err:
+            break
+        c, A, r, err = trial, A_new, r_new, e_new
+    return c
+
+
 def assemble_velocities(system, t0, c, u):
     """Velocities satisfying ``B u + Phi_t = 0`` and the honored joint rates (min-norm change)."""
     ev = system.evaluate(t0, c, u)
@@ -195,13 +225,12 @@ def assemble_velocities(system, t0, c, u):
     return u - _weighted_lstsq(A, r, w)
 
 
-def accelerations(system, t, c, u, lam_guess=None, iterations=3):
-    """Consistent ``(u', lam)`` at a state (a few fixed-point passes if friction uses lam)."""
+def accelerations(system, t, c, u, lam_guess=None):
+    """Consistent ``(u', lam)`` at a state (fixed-point passes to convergence if friction
+    uses lam: :func:`flexsim.solvers.base.accelerations_fixed_point`)."""
     lam = np.zeros(system.nc) if lam_guess is None else lam_guess
-    for _ in range(iterations if system.uses_lambda else 1):
-        M, f, _ = system.mass_force(t, c, u, lam)
-        _, B, _, rhs = system.constraints(t, c, u)
-        ud, lam = kkt_solve(M, B, f, rhs)  # M u' = f - B^T lam
+    _, B, _, rhs = system.constraints(t, c, u)
+    ud, lam, _ = accelerations_fixed_point(system, t, c, u, B, rhs, lam)  # M u' = f - B^T lam
     return ud, lam
 
 
