@@ -268,7 +268,7 @@ class Model:
             if not (value > 0.0 and (math.isfinite(value) or key == "max_cpu_time")):
                 raise FlexsimError(f"{key} must be a positive number, got {value!r}")
             changes[key] = value
-        return dataclasses.replace(sim, **changes) if changes else sim
+        return sim.with_changes(**changes)
 
     def run(self, output: str | os.PathLike | None = BESIDE_MODEL, *, integrator: str | None = None,
             t_end: float | None = None, tolerance: float | None = None, step: float | None = None,

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 import time
 from dataclasses import dataclass
 
@@ -25,7 +24,8 @@ import numpy as np
 from flexsim.errors import FlexsimError, SimulationError
 
 from .monitor import MONITOR_MAX_SKIP, StabilityMonitor  # noqa: F401  (re-exported)
-from .solvers.base import SolverSettings, get_integrator
+from .settings import RunSettings, run_settings_of
+from .solvers.base import get_integrator
 from .solvers.initial import (assemble_positions, assemble_velocities, check_redundant_rows,
                               elastic_locking_rows, report_redundant_rows, static_equilibrium,
                               unmet_initial_values)
@@ -88,19 +88,9 @@ class RunStats:
                 for k, v in self.__dict__.items()}
 
 
-@dataclass(frozen=True)
-class Settings:
-    """Run settings for the programmatic API (same fields as ``SimulationSpec``)."""
-
-    t_end: float = 1.0
-    integrator: str = "gen-alpha"
-    tolerance: float = 1e-6
-    step: float = 1e-3
-    output_step: float = 0.01
-    start: str = "initial"
-    max_cpu_time: float = math.inf
-    options: dict | None = None
-    atol: float | dict | None = None
+#: Run settings for the programmatic API: the one record of :mod:`flexsim.settings`
+#: (the same class a model's ``[simulation]`` table extends).
+Settings = RunSettings
 
 
 def initial_state(system, t0: float = 0.0, start: str = "initial"):
@@ -151,19 +141,17 @@ def simulate(system, settings, on_output=None, progress=None) -> RunStats:
     progress
         Optional ``progress(t, t_end)`` called at every output time.
     """
-    opts = dict(getattr(settings, "options", None) or {})
+    settings = run_settings_of(settings)
+    opts = dict(settings.options)
     try:
         system.warm_up(dense_output=bool(opts.get("dense_output", False)))
     except (FlexsimError, FloatingPointError, np.linalg.LinAlgError, ValueError):
         pass  # a bad guess shows itself below, with a proper message
     # CPU time from here: numba's one-time kernel load (start-up) is not the run's cost
     cpu0 = time.process_time()
-    name = getattr(settings, "integrator", "gen-alpha")
+    name = settings.integrator
     t_end = float(settings.t_end)
-    ss = SolverSettings(t_end=t_end, step=float(settings.step), tolerance=float(settings.tolerance),
-                        output_step=float(settings.output_step),
-                        max_cpu_time=float(getattr(settings, "max_cpu_time", math.inf)), options=opts,
-                        atol=getattr(settings, "atol", None))
+    ss = settings
     cls = get_integrator(name)
     state = {"t": 0.0}
 
@@ -189,7 +177,7 @@ def simulate(system, settings, on_output=None, progress=None) -> RunStats:
     monitor = None
     dropped: tuple = ()
     try:
-        c, u, dropped = initial_state(system, 0.0, getattr(settings, "start", "initial"))
+        c, u, dropped = initial_state(system, 0.0, settings.start)
         monitor = StabilityMonitor(system)
         if not monitor.bodies:
             monitor = None

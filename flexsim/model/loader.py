@@ -161,7 +161,8 @@ def _known_integrators() -> tuple[str, ...] | None:
 def parse_simulation(sec: Section) -> SimulationSpec:
     """``[simulation]``."""
     sec.check_keys(SIMULATION_KEYS, required=("t_end",))
-    integrator = sec.string("integrator", "gen-alpha")
+    d = SimulationSpec()  # the defaults (flexsim.settings.RunSettings and the model's own)
+    integrator = sec.string("integrator", d.integrator)
     known = _known_integrators()
     if known is not None and integrator not in known:
         raise sec.error(f"unknown integrator {integrator!r}{did_you_mean(integrator, known)} "
@@ -169,14 +170,14 @@ def parse_simulation(sec: Section) -> SimulationSpec:
     spec = SimulationSpec(
         t_end=sec.number("t_end", unit="s", positive=True),
         integrator=integrator,
-        tolerance=sec.number("tolerance", 1e-6, positive=True),
-        step=sec.number("step", 1e-3, unit="s", positive=True),
-        output_step=sec.number("output_step", 0.01, unit="s", positive=True),
-        gravity=sec.vector("gravity", np.zeros(3), unit="m/s^2"),
-        start=sec.string("start", "initial", choices=("initial", "static")),
-        max_cpu_time=sec.number("max_cpu_time", float("inf"), unit="s", positive=True, allow_inf=True),
-        second_order=sec.boolean("second_order", True),
-        auto_modes_safety=sec.number("auto_modes_safety", 3.0),
+        tolerance=sec.number("tolerance", d.tolerance, positive=True),
+        step=sec.number("step", d.step, unit="s", positive=True),
+        output_step=sec.number("output_step", d.output_step, unit="s", positive=True),
+        gravity=sec.vector("gravity", d.gravity, unit="m/s^2"),
+        start=sec.string("start", d.start, choices=("initial", "static")),
+        max_cpu_time=sec.number("max_cpu_time", d.max_cpu_time, unit="s", positive=True, allow_inf=True),
+        second_order=sec.boolean("second_order", d.second_order),
+        auto_modes_safety=sec.number("auto_modes_safety", d.auto_modes_safety),
         options=_integrator_options(sec, integrator),
         atol=_atol(sec),
     )

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Mapping, Union
 import numpy as np
 
 from flexsim.joint_types import JOINT_TYPES
+from flexsim.settings import RunSettings
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from fembs_py.sid.model import SID
@@ -69,56 +70,26 @@ FORCE_VALUE_COLUMNS: Mapping[str, tuple[str, ...]] = {
 
 
 @dataclass(frozen=True, eq=False)
-class SimulationSpec:
-    """``[simulation]``: what to integrate and how.
+class SimulationSpec(RunSettings):
+    """``[simulation]``: how to integrate (the fields of
+    :class:`flexsim.settings.RunSettings`, with their defaults there) and the model-wide
+    physics and body defaults.
 
     Parameters
     ----------
-    t_end
-        End time [s] (the run starts at t = 0).
-    integrator
-        Registry name of the integrator (see ``flexsim.solvers``).
-    tolerance
-        Relative error tolerance ``rtol`` [-] of adaptive methods.
-    step
-        Fixed step [s] of fixed-step methods, initial step of adaptive ones.
-    output_step
-        Time [s] between recorded samples.
-    atol
-        Absolute tolerances: None (automatic per coordinate class), a positive number
-        (every coordinate) or a dict of classes ``translation`` [m], ``rotation`` [rad],
-        ``modal`` (a number or body name -> number); see
-        ``flexsim.solvers.weights``.
     gravity
         Gravitational acceleration [m/s^2] in world axes, shape (3,).
-    start
-        ``"initial"`` (initial conditions made consistent at t = 0) or
-        ``"static"`` (static equilibrium at t = 0 with drives frozen).
-    max_cpu_time
-        CPU-time budget [s] (``inf`` = none); when exceeded the run stops cleanly.
     second_order
         Default of ``second_order`` for every flexible body.
     auto_modes_safety
         Safety factor [-] >= 1 of the band of ``modes = "auto"``: modes up to this
         factor times the highest excitation frequency are kept
         (``flexsim.bands.auto_mode_band``).
-    options
-        Integrator options from ``[simulation.options]`` (validated against the chosen
-        integrator's ``OPTIONS``, e.g. ``rho_inf``, ``stabilization``); empty = defaults.
     """
 
-    t_end: float = 1.0
-    integrator: str = "gen-alpha"
-    tolerance: float = 1e-6
-    step: float = 1e-3
-    output_step: float = 0.01
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    start: str = "initial"
-    max_cpu_time: float = float("inf")
     second_order: bool = True
     auto_modes_safety: float = 3.0
-    options: dict = field(default_factory=dict)
-    atol: float | dict | None = None
 
 
 @dataclass(frozen=True, eq=False)

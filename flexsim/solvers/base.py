@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexsim.settings import RunSettings
 from flexsim.errors import FlexsimError, SimulationError
 
 REGISTRY: dict[str, type["Integrator"]] = {}
@@ -91,37 +92,10 @@ def available() -> list[str]:
     return sorted(_registry())
 
 
-@dataclass(frozen=True)
-class SolverSettings:
-    """What an integrator needs to know.
-
-    Parameters
-    ----------
-    t_end
-        End time [s].
-    step
-        Fixed step [s] (fixed-step methods) or initial step (adaptive).
-    tolerance
-        Relative error tolerance ``rtol`` [-] of the adaptive methods.
-    atol
-        Absolute tolerances: None (automatic per coordinate class), a number, or a mapping
-        of classes (:func:`flexsim.solvers.weights.error_weights`). The local error and the
-        Newton corrections are measured in the weighted RMS norm of those weights.
-    output_step
-        Time [s] between samples.
-    max_cpu_time
-        CPU budget [s].
-    options
-        Method-specific options (e.g. ``rho_inf``, ``stabilization``).
-    """
-
-    t_end: float = 1.0
-    step: float = 1e-3
-    tolerance: float = 1e-6
-    output_step: float = 0.01
-    atol: object = None
-    max_cpu_time: float = math.inf
-    options: dict = field(default_factory=dict)
+#: What an integrator needs to know: the run settings (one record,
+#: :class:`flexsim.settings.RunSettings`; integrators read ``t_end``, ``step``,
+#: ``tolerance``, ``atol``, ``output_step``, ``max_cpu_time`` and ``options``).
+SolverSettings = RunSettings
 
 
 @dataclass

@@ -178,21 +178,14 @@ def available_integrators() -> list[str]:
 
 
 def simulation_settings(model, settings: RunSettings):
-    """``flexsim.simulate.Settings`` of ``model`` with ``settings`` applied."""
-    from flexsim.simulate import Settings
-
+    """The :class:`flexsim.settings.RunSettings` of ``model`` with ``settings`` applied
+    (None fields keep the model's)."""
     sim = model.simulation
-
-    def pick(name):
-        v = getattr(settings, name)
-        return getattr(sim, name) if v is None else v
-
-    tol = float(pick("tolerance"))
-    return Settings(t_end=float(pick("t_end")), integrator=str(pick("integrator")),
-                    tolerance=tol, step=float(pick("step")),
-                    output_step=float(pick("output_step")), start=sim.start,
-                    max_cpu_time=float(pick("max_cpu_time")), options=dict(settings.options) or None,
-                    atol=scaled_atol(getattr(sim, "atol", None), tol / float(sim.tolerance)))
+    tol = float(sim.tolerance if settings.tolerance is None else settings.tolerance)
+    return sim.run_settings().with_changes(
+        integrator=settings.integrator, tolerance=tol, step=settings.step,
+        max_cpu_time=settings.max_cpu_time, t_end=settings.t_end, output_step=settings.output_step,
+        options=dict(settings.options), atol=scaled_atol(sim.atol, tol / float(sim.tolerance)))
 
 
 def scaled_atol(atol, factor: float):
