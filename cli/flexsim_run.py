@@ -125,7 +125,10 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
         result = exc.result
         print(summary(result, settings.t_end))
-        print(f"flexsim: {args.model}: run {result.message}; {_kept(result)} (status 'interrupted')",
+        kept = (f"the results up to t = {result.t_reached:.6g} s are in {result.results_path}"
+                if result.samples else
+                f"no sample was recorded; {result.results_path} holds the model and the status only")
+        print(f"flexsim: {args.model}: run {result.message}; {kept} (status 'interrupted')",
               file=sys.stderr)
         return 128 + getattr(signal.Signals, exc.signal_name.split(" ")[0], signal.SIGINT).value
     except StopSignal as exc:  # before the results file was opened, or while plotting after it

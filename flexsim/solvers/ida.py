@@ -177,6 +177,10 @@ class IDA(Integrator):
         from .initial import accelerations
 
         s = self.system
+        if s.element_states.n:
+            names = ", ".join(str(getattr(f, "name", type(f).__name__)) for f in s.element_states.elements)
+            raise SimulationError(f"integrator 'ida' does not integrate the states of force elements "
+                                  f"({names}) yet: use gen-alpha or an index-1 method", t0)
         prob = GGLProblem(s, self.counters)
         prob.p1.lam = np.asarray(lam0, dtype=float).copy()
         nY, n = prob.nY, prob.n

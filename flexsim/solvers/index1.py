@@ -154,6 +154,12 @@ class Index1Problem:
         self.passes = None  # to convergence (base.LAMBDA_RTOL)
         self.cnt = counters
 
+    def atol(self, weights, tol: float) -> np.ndarray:
+        """Absolute tolerances of ``y``: the bodies' (``weights.index1_atol``) and, for the
+        force elements' states at its end, ``tol`` (their weights are ``tol (1 + |z|)``,
+        as in gen-alpha: flexsim.control.states)."""
+        return np.concatenate([weights.index1_atol(self.nb, self.s.layout), np.full(self.zs.n, tol)])
+
     def pack(self, c: Config, u: np.ndarray) -> np.ndarray:
         p = np.array([matrix_to_quat(R) for R in c.R]).ravel()
         return np.concatenate([c.x.ravel(), p, c.q, u, self.zs.z])
@@ -261,7 +267,7 @@ class RK45Index1(Integrator):
                              o.get("baumgarte", 20.0), self.counters)
         prob.lam = lam0
         tol = float(self.settings.tolerance)
-        atol = self.error_weights(c0).index1_atol(prob.nb, self.system.layout)
+        atol = prob.atol(self.error_weights(c0), tol)
         y = prob.pack(c0, u0)
         t = t0
         h = float(self.settings.step)
@@ -363,7 +369,7 @@ class _ScipyIndex1(Integrator):
         prob = Index1Problem(self.system, stab, o.get("baumgarte", 20.0), self.counters)
         prob.lam = lam0
         tol = float(self.settings.tolerance)
-        atol = self.error_weights(c0).index1_atol(prob.nb, self.system.layout)
+        atol = prob.atol(self.error_weights(c0), tol)
         cls = getattr(integrate, self.method)
         jac = prob.jacobian if o.get("jacobian", "frozen-lambda") == "frozen-lambda" else None
 

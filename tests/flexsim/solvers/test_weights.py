@@ -173,7 +173,7 @@ def test_modal_weight_follows_the_body_deflection_and_its_running_peak():
     weighed against D, not against its own value, so a quiet mode (or one passing through
     zero) does not cut the step while the body bends by D in another mode. Reference:
     the definition, with r_j from the SID's node shapes (the tip of a cantilever)."""
-    from flexsim.mbs.lumped import lumped_beam_sid
+    from lumped import lumped_beam_sid
     from flexsim.mbs.kinematics import Config
     from flexsim.solvers.weights import modal_reach
 
