@@ -2,7 +2,10 @@
 
 ``flexsim study precision MODEL.toml``  work-precision chart (error against CPU time)
 ``flexsim study stability MODEL.toml``  where each method fails, and how
-``flexsim study modes MODEL.toml --signals S --tol T``  the smallest model that converges
+``flexsim study modes MODEL.toml --signals S [--tol T]``  the smallest model that converges
+
+Every study but ``band`` (which runs no simulation) takes ``--workers N`` / ``--scheduler ADDRESS``
+(its runs as Dask tasks) and ``--resume`` (docs/distributed.md).
 ``flexsim study band MODEL.toml``       the mode band ``modes = "auto"`` would use
 """
 
@@ -32,16 +35,23 @@ def _common(p: argparse.ArgumentParser, *, sweep: bool) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from cli import _parallel
+
     sub = parser.add_subparsers(dest="study", metavar="STUDY", required=True)
     p = sub.add_parser("precision", help="error against CPU time for each integrator")
     _common(p, sweep=True)
+    _parallel.add_arguments(p)
     p = sub.add_parser("stability", help="map of where each integrator fails, and how")
     _common(p, sweep=True)
+    _parallel.add_arguments(p)
     p.add_argument("--drift-tolerance", type=float, help="largest accepted constraint drift [m or rad]")
     p.add_argument("--wrong-threshold", type=float, help="largest accepted relative error [-]")
     p = sub.add_parser("modes", help="smallest model (modes, second-order terms) meeting a tolerance")
     _common(p, sweep=False)
-    p.add_argument("--tol", type=float, required=True, help="relative change of the signals [-] counted as converged")
+    _parallel.add_arguments(p)
+    p.add_argument("--tol", type=float, default=None,
+                   help="relative change of the signals [-] counted as converged (default 0.01: 1 %% of each "
+                   "signal's range)")
     p.add_argument("--bodies", nargs="+", help="flexible bodies to reduce (default: all)")
     p.add_argument("--patience", type=int, default=1, help="successive quiet additions needed (default 1)")
     p.add_argument("--full-sweep", action="store_true", help="keep adding modes up to the full model")
@@ -85,6 +95,23 @@ def _sweep_kwargs(args, out: Path) -> dict:
 def _print_paths(paths: dict) -> None:
     for kind, path in paths.items():
         print(f"  {kind}: {path}")
+
+
+def study_runs(args, out: Path):
+    """The :class:`~flexsim.studies.executor.StudyRuns` of ``--workers`` / ``--scheduler`` / ``--resume``.
+
+    Every run is stored in ``<out>/cache/runs`` so that ``--resume`` can continue an
+    interrupted study.
+    """
+    from cli import _parallel
+    from flexsim.errors import FlexsimError
+    from flexsim.studies.executor import StudyRuns
+
+    return StudyRuns(**_parallel.options(args, FlexsimError), cache_dir=out / "cache" / "runs", resume=args.resume)
+
+
+def _print_runs(runs) -> None:
+    print(f"  runs: {runs.summary()}")
 
 
 #: attribute -> option of the study arguments that must be positive finite numbers
@@ -170,8 +197,10 @@ def run(args) -> int:
     if args.study == "precision":
         from flexsim.studies.precision import precision_study, write_precision
 
-        study = precision_study(_load(args, out), **_sweep_kwargs(args, out))
+        with study_runs(args, out) as runs:
+            study = precision_study(_load(args, out), **_sweep_kwargs(args, out), runs=runs)
         paths = write_precision(study, out)
+        _print_runs(runs)
         print(f"work-precision of {study.model}: {len(study.points)} runs, reference {study.reference} "
               f"(self error {fmt_error(study.reference_floor)})")
         for m in study.methods():
@@ -189,8 +218,10 @@ def run(args) -> int:
             kw["drift_tolerance"] = args.drift_tolerance
         if args.wrong_threshold is not None:
             kw["wrong_threshold"] = args.wrong_threshold
-        smap = stability_study(_load(args, out), **kw)
+        with study_runs(args, out) as runs:
+            smap = stability_study(_load(args, out), **kw, runs=runs)
         paths = write_stability(smap, out)
+        _print_runs(runs)
         for r in smap.limits():
             print(f"  {r['model']} {r['method']:34s} loosest ok {r['setting_name']} {r['loosest_ok']:.0e}; "
                   f"failures: {r['failures']}")
@@ -199,15 +230,20 @@ def run(args) -> int:
     from flexsim.studies.modes import modes_study, write_modes
     from flexsim.studies.runs import RunSettings
 
-    if not args.signals:
-        from flexsim.errors import FlexsimError
+    from flexsim.studies.modes import DEFAULT_TOL, default_signals
 
-        raise FlexsimError("flexsim study modes needs --signals (the signals that must converge)")
-    study = modes_study(args.model, signals=args.signals, tol=args.tol,
-                        settings=RunSettings(t_end=args.t_end, output_step=args.output_step),
-                        workdir=out / "variants", patience=args.patience, full_sweep=args.full_sweep,
-                        bodies=args.bodies)
+    signals = args.signals
+    if not signals:
+        import flexsim
+
+        signals = default_signals(flexsim.load(args.model).spec)
+    with study_runs(args, out) as runs:
+        study = modes_study(args.model, signals=signals, tol=DEFAULT_TOL if args.tol is None else args.tol,
+                            settings=RunSettings(t_end=args.t_end, output_step=args.output_step),
+                            workdir=out / "variants", patience=args.patience, full_sweep=args.full_sweep,
+                            bodies=args.bodies, runs=runs)
     paths = write_modes(study, out)
+    _print_runs(runs)
     c = study.chosen
     print(f"smallest model meeting tol {study.tol:g}: {c.order.describe()}")
     print(f"  {c.order.size} modes, {c.cpu_time:.3g} s CPU, error against the full model "

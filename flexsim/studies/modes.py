@@ -34,10 +34,14 @@ from flexsim.errors import FlexsimError
 from .metrics import signal_errors, worst
 from .output import (atomic_write_text, finish_chart, fmt_error, machine_info, markdown_table, write_csv,
                      write_json)
+from .executor import StudyRuns, study_runs
 from .runs import RunOutcome, RunSettings, checked_signals, scene_name, simulator_runner
 from .variants import load_variant, read_model_data, variant_data
 
 log = logging.getLogger(__name__)
+
+#: Default ``tol`` of the search: a change of 1 % of each signal's range counts as converged.
+DEFAULT_TOL = 0.01
 
 
 @dataclass(frozen=True)
@@ -139,7 +143,9 @@ def mode_candidates(spec) -> dict[str, list[ModeCandidate]]:
 
 def order_search(candidates: Mapping[str, Sequence[ModeCandidate]], evaluate: Callable[[ModelOrder], RunOutcome],
                  signals: Sequence[str] | None, tol: float, *, patience: int = 1, full_sweep: bool = False,
-                 model: str = "model") -> ModesStudy:
+                 model: str = "model",
+                 evaluate_many: Callable[[Sequence[ModelOrder]], list[RunOutcome]] | None = None,
+                 lookahead: int = 1, machine: str | None = None) -> ModesStudy:
     """The search of the module docstring; ``evaluate(order)`` runs one model.
 
     Parameters
@@ -154,15 +160,24 @@ def order_search(candidates: Mapping[str, Sequence[ModeCandidate]], evaluate: Ca
         Number of successive additions that must each change less than ``tol``.
     full_sweep
         Keep adding modes up to the full model after the answer is found (for the chart).
+    evaluate_many
+        Runs several models at once (e.g. as tasks on a cluster); default: ``evaluate``
+        on each. The full model and its first-order variants go in one batch, the mode
+        ladder in batches of ``lookahead`` models, judged in order exactly as one by one
+        (models past the answer are run but not reported).
+    machine
+        The machine line of the study (default :func:`machine_info`).
     """
     if not tol > 0:
         raise FlexsimError(f"tol must be positive, got {tol!r}")
     bodies = list(candidates)
     if not bodies:
         raise FlexsimError("the model has no flexible body with modes: nothing to reduce")
+    many = evaluate_many or (lambda orders: [evaluate(o) for o in orders])
     all_on = {b: True for b in bodies}
     full_order = ModelOrder({b: tuple(c.key for c in candidates[b]) for b in bodies}, all_on)
-    full_out = evaluate(full_order)
+    first_order = [ModelOrder(full_order.modes, {**all_on, b: False}) for b in bodies]
+    full_out, *fo_outs = many([full_order] + first_order)
     if not full_out.ok:
         raise FlexsimError(f"the full model failed: {full_out.message}")
     names = checked_signals(full_out.signals, signals)
@@ -174,9 +189,7 @@ def order_search(candidates: Mapping[str, Sequence[ModeCandidate]], evaluate: Ca
     steps = [full]
     matters: dict[str, float] = {}
     so = dict(all_on)
-    for b in bodies:
-        order = ModelOrder(full_order.modes, {**all_on, b: False})
-        out = evaluate(order)
+    for b, order, out in zip(bodies, first_order, fo_outs):
         e = err(out, full_out)
         matters[b] = e
         so[b] = not e <= tol
@@ -189,7 +202,7 @@ def order_search(candidates: Mapping[str, Sequence[ModeCandidate]], evaluate: Ca
         return ModelOrder({b: tuple(kept[b]) for b in bodies}, dict(so))
 
     order, added = current(), "no modes (rigid)"
-    out = evaluate(order)
+    out, = many([order])
     if not out.ok:
         # Zero modes does not hold for some body: start from every body's lowest mode.
         log.info("the rigid model failed (%s); starting from each body's lowest mode", out.message)
@@ -199,7 +212,15 @@ def order_search(candidates: Mapping[str, Sequence[ModeCandidate]], evaluate: Ca
             kept[b].append(first.key)
             ladder.remove(first)
         order, added = current(), "lowest mode of each body"
-        out = evaluate(order)
+        out, = many([order])
+    # The ladder's models do not depend on the outcomes: each adds the next mode by frequency.
+    upcoming: list[tuple[ModelOrder, str]] = []
+    for nxt in ladder:
+        kept[nxt.body].append(nxt.key)
+        rank = {c.key: c.frequency for c in candidates[nxt.body]}
+        kept[nxt.body].sort(key=rank.__getitem__)
+        upcoming.append((current(), f"+ {nxt.label}"))
+    pending: list[RunOutcome] = []
     prev_out: RunOutcome | None = None
     prev_step: OrderStep | None = None
     chosen: OrderStep | None = None
@@ -217,24 +238,42 @@ def order_search(candidates: Mapping[str, Sequence[ModeCandidate]], evaluate: Ca
                     chosen = first_quiet
             else:
                 quiet, first_quiet = 0, None
-        if (chosen is not None and not full_sweep) or not ladder:
+        if (chosen is not None and not full_sweep) or not upcoming:
             break
-        nxt = ladder.pop(0)
-        kept[nxt.body].append(nxt.key)
-        rank = {c.key: c.frequency for c in candidates[nxt.body]}
-        kept[nxt.body].sort(key=rank.__getitem__)
+        if not pending:
+            batch = upcoming[:max(1, int(lookahead))]
+            pending = many([o for o, _ in batch])
         prev_out, prev_step = out, step
-        order, added = current(), f"+ {nxt.label}"
-        out = evaluate(order)
+        (order, added), out = upcoming.pop(0), pending.pop(0)
     if chosen is None:
         # The signals kept changing up to the last mode: the full mode set is needed.
         chosen = steps[-1]
-    return ModesStudy(model, tuple(names), float(tol), tuple(steps), chosen, full, matters, machine_info())
+    return ModesStudy(model, tuple(names), float(tol), tuple(steps), chosen, full, matters,
+                      machine if machine is not None else machine_info())
 
 
-def modes_study(model_path, *, signals: Sequence[str], tol: float, settings: RunSettings | None = None,
+def default_signals(spec) -> list[str]:
+    """The signals a search compares when none are given: the model's ``[outputs].signals``
+    without modal coordinates (``bodies.B.q...``), which change meaning with the mode set.
+
+    Raises
+    ------
+    FlexsimError
+        When no such signal is left (naming the model).
+    """
+    texts = [s.text for s in spec.outputs.signals]
+    kept = [t for t in texts if ".q." not in t and not t.endswith(".q")]
+    if not kept:
+        raise FlexsimError(f"{spec.path}: no signal to compare: [outputs].signals holds "
+                           f"{', '.join(texts) or 'none'} (modal coordinates are left out, they change meaning "
+                           f"with the mode set); give --signals")
+    return kept
+
+
+def modes_study(model_path, *, signals: Sequence[str], tol: float = DEFAULT_TOL, settings: RunSettings | None = None,
                 runner: Callable = simulator_runner, workdir=None, patience: int = 1,
-                full_sweep: bool = False, bodies: Sequence[str] | None = None, budget: float = 120.0) -> ModesStudy:
+                full_sweep: bool = False, bodies: Sequence[str] | None = None, budget: float = 120.0,
+                runs: StudyRuns | None = None) -> ModesStudy:
     """The model-order search on a model file.
 
     Parameters
@@ -244,13 +283,17 @@ def modes_study(model_path, *, signals: Sequence[str], tol: float, settings: Run
     signals
         Signals that must converge (any signal string of the model format).
     tol
-        Relative change [-] (max-norm over the run / signal range).
+        Relative change [-] (max-norm over the run / signal range); default
+        :data:`DEFAULT_TOL` = 0.01, i.e. 1 % of each signal's range.
     settings
         Run settings of every model (default: the file's ``[simulation]``).
     bodies
         Flexible bodies to reduce (default: all); the others keep the file's modes.
     budget
         CPU budget [s] of each run unless ``settings`` sets one.
+    runs
+        Where the runs go (:class:`~flexsim.studies.executor.StudyRuns`); on a cluster
+        the mode ladder runs as many models ahead as there are workers.
     """
     import tempfile
 
@@ -269,14 +312,21 @@ def modes_study(model_path, *, signals: Sequence[str], tol: float, settings: Run
     if settings.max_cpu_time is None:
         settings = dataclasses.replace(settings, max_cpu_time=float(budget))
 
-    def evaluate(order: ModelOrder) -> RunOutcome:
+    def variant(order: ModelOrder):
         changes = {b: body_changes(data["bodies"][b], base.bodies[b], order.modes[b], order.second_order[b])
                    for b in order.modes}
-        spec = load_variant(model_path, variant_data(data, signals=list(signals), bodies=changes), workdir)
-        return runner(spec, settings)
+        return load_variant(model_path, variant_data(data, signals=list(signals), bodies=changes), workdir)
 
-    return order_search(cands, evaluate, signals, tol, patience=patience, full_sweep=full_sweep,
-                        model=scene_name(model_path))
+    runs = study_runs(runs)
+
+    def evaluate_many(orders: Sequence[ModelOrder]) -> list[RunOutcome]:
+        return runs.run_pairs(runner, [(variant(o), settings) for o in orders], label="modes")
+
+    with runs:
+        study = order_search(cands, lambda o: evaluate_many([o])[0], signals, tol, patience=patience,
+                             full_sweep=full_sweep, model=scene_name(model_path), evaluate_many=evaluate_many,
+                             lookahead=runs.slots)
+    return dataclasses.replace(study, machine=runs.machine())
 
 
 def body_changes(table: Mapping, spec, keys: Sequence, second_order: bool) -> dict:

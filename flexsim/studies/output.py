@@ -18,14 +18,9 @@ from typing import Any, Mapping, Sequence
 
 def machine_info() -> str:
     """One line naming the machine: CPU model, core count, OS and Python."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    from batch_tasks import cpu_model
+
+    cpu = cpu_model()
     n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return f"{cpu}, {n} cores, {platform.system()} {platform.machine()}, Python {platform.python_version()}"
 

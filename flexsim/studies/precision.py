@@ -19,9 +19,10 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 from .metrics import Reference, ReferenceCache, compute_reference, signal_errors, worst
-from .output import finish_chart, fmt_error, machine_info, markdown_table, write_csv, write_json
+from .output import finish_chart, fmt_error, markdown_table, write_csv, write_json
 from flexsim.errors import FlexsimError
 
+from .executor import StudyRuns, study_runs
 from .runs import Method, RunSettings, is_adaptive, parse_method, scene_name, simulator_runner
 
 log = logging.getLogger(__name__)
@@ -88,7 +89,7 @@ class PrecisionStudy:
     reference
         Reference settings label; ``reference_floor`` its own error (largest over signals).
     machine
-        Where it ran (:func:`machine_info`).
+        Where it ran (:meth:`~flexsim.studies.executor.StudyRuns.machine`).
     """
 
     model: str
@@ -169,7 +170,8 @@ def precision_study(model, *, integrators: Sequence[str | Method], tolerances: S
                     reference_tolerance: float | None = None, cache_dir=None, budget: float = 120.0,
                     adaptive: Callable[[str], bool] = is_adaptive, name: str | None = None,
                     max_reference_error: float = 1e-3, reference_budget: float | None = None,
-                    output_step: float | None = None, t_end: float | None = None) -> PrecisionStudy:
+                    output_step: float | None = None, t_end: float | None = None,
+                    runs: StudyRuns | None = None) -> PrecisionStudy:
     """Run the work-precision sweep.
 
     Parameters
@@ -197,6 +199,9 @@ def precision_study(model, *, integrators: Sequence[str | Method], tolerances: S
     output_step, t_end
         Sample spacing and end time [s] of every run (default the model's); the
         adaptive methods stop at every sample, so a fine spacing caps their steps.
+    runs
+        Where the swept runs go (:class:`~flexsim.studies.executor.StudyRuns`: workers,
+        scheduler, per-run cache, resume); default: in this process, one after the other.
     """
     common = {"t_end": t_end, "output_step": output_step}
     ref_budget = 10.0 * budget if reference_budget is None else reference_budget
@@ -205,18 +210,20 @@ def precision_study(model, *, integrators: Sequence[str | Method], tolerances: S
     ref: Reference = compute_reference(model, runner, ref_settings, chk_settings, signals,
                                        ReferenceCache(cache_dir), max_reference_error)
     names = tuple(ref.self_error)
+    sweep = [(m, sname, value, s) for m in map(parse_method, integrators)
+             for sname, value, s in sweep_settings(m, model, tolerances, steps, budget, adaptive, **common)]
+    runs = study_runs(runs)
+    outcomes = runs.run(runner, model, [s for *_, s in sweep], label="precision")
     points = []
-    for m in map(parse_method, integrators):
-        for sname, value, s in sweep_settings(m, model, tolerances, steps, budget, adaptive, **common):
-            out = runner(model, s)
-            errs = signal_errors(out, ref.outcome, names) if out.ok else {n: math.inf for n in names}
-            points.append(PrecisionPoint(m.label, sname, value, out.status, out.message, out.cpu_time,
-                                         int(out.stats.get("steps", 0) or 0), errs))
-            log.info("%s %s=%g: %s, %.3g s, error %s", m.label, sname, value, out.status, out.cpu_time,
-                     fmt_error(worst(errs)))
+    for (m, sname, value, s), out in zip(sweep, outcomes):
+        errs = signal_errors(out, ref.outcome, names) if out.ok else {n: math.inf for n in names}
+        points.append(PrecisionPoint(m.label, sname, value, out.status, out.message, out.cpu_time,
+                                     int(out.stats.get("steps", 0) or 0), errs))
+        log.info("%s %s=%g: %s, %.3g s, error %s", m.label, sname, value, out.status, out.cpu_time,
+                 fmt_error(worst(errs)))
     model_name = name or scene_name(getattr(model, "path", "model"))
     return PrecisionStudy(model_name, names, tuple(points), ref_settings.label(), ref.floor,
-                          dict(ref.self_error), ref.outcome.cpu_time, machine_info())
+                          dict(ref.self_error), ref.outcome.cpu_time, runs.machine())
 
 
 def plot_precision(study: PrecisionStudy, path) -> Path:

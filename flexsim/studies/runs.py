@@ -92,6 +92,9 @@ class RunOutcome:
     stats
         Run counters: ``steps``, ``rejected_steps``, ``newton_iterations``,
         ``jacobian_evaluations``, ``max_position_drift`` [m or rad], ... .
+    machine
+        Where it ran (host and CPU model; empty when not recorded), so a CPU time of a
+        run on a cluster names its machine.
     """
 
     status: str
@@ -101,6 +104,7 @@ class RunOutcome:
     time: np.ndarray
     signals: Mapping[str, np.ndarray]
     stats: Mapping[str, Any] = field(default_factory=dict)
+    machine: str = ""
 
     @property
     def ok(self) -> bool:
@@ -109,7 +113,8 @@ class RunOutcome:
     def to_npz_dict(self) -> dict:
         """Arrays and a JSON header for :func:`numpy.savez`."""
         head = {"status": self.status, "message": self.message, "t_reached": self.t_reached,
-                "cpu_time": self.cpu_time, "stats": _jsonable(self.stats), "signals": list(self.signals)}
+                "cpu_time": self.cpu_time, "stats": _jsonable(self.stats), "signals": list(self.signals),
+                "machine": self.machine}
         out = {"header": np.array(json.dumps(head)), "time": np.asarray(self.time)}
         for i, name in enumerate(self.signals):
             out[f"s{i}"] = np.asarray(self.signals[name])
@@ -120,7 +125,7 @@ class RunOutcome:
         head = json.loads(str(data["header"]))
         sig = {name: np.asarray(data[f"s{i}"]) for i, name in enumerate(head["signals"])}
         return cls(head["status"], head["message"], float(head["t_reached"]), float(head["cpu_time"]),
-                   np.asarray(data["time"]), sig, head["stats"])
+                   np.asarray(data["time"]), sig, head["stats"], head.get("machine", ""))
 
 
 Runner = Callable[[Any, RunSettings], RunOutcome]

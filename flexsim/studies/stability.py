@@ -29,6 +29,7 @@ import numpy as np
 from flexsim.errors import FlexsimError
 from flexsim.monitor import RUNAWAY
 
+from .executor import StudyRuns, study_runs
 from .metrics import ReferenceCache, compute_reference, signal_errors, worst
 from .output import atomic_write_text, fmt_error, machine_info, markdown_table, save_figure, write_csv
 from .precision import default_reference_settings, sweep_settings
@@ -149,12 +150,14 @@ def stability_study(model, *, integrators: Sequence[str | Method], tolerances: S
                     reference_tolerance: float | None = None, use_reference: bool = True, cache_dir=None,
                     adaptive: Callable[[str], bool] = is_adaptive, name: str | None = None,
                     reference_budget: float | None = None, output_step: float | None = None,
-                    t_end: float | None = None, max_reference_error: float = 1e-3) -> StabilityMap:
+                    t_end: float | None = None, max_reference_error: float = 1e-3,
+                    runs: StudyRuns | None = None) -> StabilityMap:
     """Sweep each method's settings with a CPU ``budget`` [s] per run and classify every run.
 
     The reference (for the ``wrong`` verdict) is computed as in the precision
     study (:func:`~flexsim.studies.precision.precision_study` explains the
     parameters); if it cannot be computed the map says so and judges no run ``wrong``.
+    ``runs`` says where the runs go (:class:`~flexsim.studies.executor.StudyRuns`).
     """
     common = {"t_end": t_end, "output_step": output_step}
     tolerances = tuple(tolerances or DEFAULT_TOLERANCES)
@@ -174,20 +177,22 @@ def stability_study(model, *, integrators: Sequence[str | Method], tolerances: S
         except FlexsimError as exc:
             log.warning("%s: no reference, 'wrong' is not judged: %s", model_name, exc)
             ref_label = f"unavailable ({exc})"
+    sweep = [(m, sname, value, s) for m in map(parse_method, integrators)
+             for sname, value, s in sweep_settings(m, model, tolerances, steps, budget, adaptive, **common)]
+    runs = study_runs(runs)
+    outcomes = runs.run(runner, model, [s for *_, s in sweep], label=f"stability {model_name}")
     cells = []
-    for m in map(parse_method, integrators):
-        for sname, value, s in sweep_settings(m, model, tolerances, steps, budget, adaptive, **common):
-            out = runner(model, s)
-            errs = None
-            if ref is not None and out.ok:
-                errs = signal_errors(out, ref.outcome, tuple(ref.self_error))
-            verdict, reason = classify(out, errors=errs, wrong_threshold=wrong_threshold,
-                                       drift_tolerance=drift_tolerance, budget=budget)
-            cells.append(StabilityCell(model_name, m.label, sname, value, verdict, reason, out.cpu_time,
-                                       out.t_reached, worst(errs) if errs else math.nan,
-                                       float(out.stats.get("max_position_drift", math.nan) or 0.0)))
-            log.info("%s %s %s=%g: %s (%s)", model_name, m.label, sname, value, verdict, reason)
-    return StabilityMap(tuple(cells), budget, drift_tolerance, wrong_threshold, ref_label, machine_info())
+    for (m, sname, value, s), out in zip(sweep, outcomes):
+        errs = None
+        if ref is not None and out.ok:
+            errs = signal_errors(out, ref.outcome, tuple(ref.self_error))
+        verdict, reason = classify(out, errors=errs, wrong_threshold=wrong_threshold,
+                                   drift_tolerance=drift_tolerance, budget=budget)
+        cells.append(StabilityCell(model_name, m.label, sname, value, verdict, reason, out.cpu_time,
+                                   out.t_reached, worst(errs) if errs else math.nan,
+                                   float(out.stats.get("max_position_drift", math.nan) or 0.0)))
+        log.info("%s %s %s=%g: %s (%s)", model_name, m.label, sname, value, verdict, reason)
+    return StabilityMap(tuple(cells), budget, drift_tolerance, wrong_threshold, ref_label, runs.machine())
 
 
 def plot_stability(smap: StabilityMap, path) -> Path:

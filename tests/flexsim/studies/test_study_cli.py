@@ -54,8 +54,9 @@ def test_modes_cli_and_band(tmp_path, capsys):
 
 def test_cli_errors(tmp_path, capsys):
     model = sm.pendulum(tmp_path)
-    assert main(["study", "modes", str(model), "--tol", "0.01"]) == 1
-    assert "needs --signals" in capsys.readouterr().err
+    # without --signals and --tol: the model's signals at the default tol; a rigid model has no modes
+    assert main(["study", "modes", str(model), "-o", str(tmp_path / "o")]) == 1
+    assert "no flexible body with modes" in capsys.readouterr().err
     assert main(["study", "modes", str(model), "--signals", "joints.pin.position", "--tol", "0.01",
                  "-o", str(tmp_path / "o")]) == 1
     assert "no flexible body with modes" in capsys.readouterr().err
@@ -110,3 +111,15 @@ def test_stability_and_modes_cli_run_on_the_shipped_scenes(scene, signal, tmp_pa
     code = main(["study", "modes", str(model), "--tol", "0.5", *common, "-o", str(tmp_path / "m")])
     assert code == 0, capsys.readouterr().err
     assert list((tmp_path / "m").glob("*.png")), "no model-order chart written"
+
+
+def test_modes_cli_default_tol_and_signals(tmp_path, capsys):
+    """``flexsim study modes MODEL`` alone: tol 1 % of each signal's range, the model's signals
+    without its modal coordinates (which change meaning with the mode set)."""
+    model = sm.spin_up_beam(tmp_path, t_end=4.0)
+    code = main(["study", "modes", str(model), "-o", str(tmp_path / "out")])
+    text = capsys.readouterr().out
+    assert code == 0 and "smallest model meeting tol 0.01:" in text
+    data = json.loads((tmp_path / "out" / "modes-spin2.json").read_text())
+    assert data["tol"] == 0.01 and data["signals"] == ["bodies.beam.node.b.displacement.y"]
+    assert "runs: " in text and "0 reused" in text

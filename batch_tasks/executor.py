@@ -1,0 +1,353 @@
+"""Map a pure function over independent inputs: in process, on a LocalCluster or on a running cluster.
+
+Every task is ``func(item)`` with ``func`` a module-level function and ``item`` picklable
+(a file path, settings, dotted overrides): nothing else travels to a worker. Each task
+measures its own CPU time (:func:`time.process_time` around the call, on the worker that
+ran it) and names the machine, so figures from a mixed cluster say where they came from.
+
+Faults: an error of a type in ``errors`` raised by ``func`` makes that task's outcome
+failed with the reason and the other tasks go on; any other error is raised, as it would
+be in process (after ``retries`` more tries on a cluster, for a transient fault). A worker
+that dies takes its task to another worker (Dask reschedules it); a task that kills the
+workers it runs on is failed with Dask's reason (``KilledWorker``). Progress: one tqdm bar over the tasks (done / failed /
+running) when stderr is a terminal; the dashboard address is logged at INFO.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import platform
+import socket
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from .errors import TaskError
+
+log = logging.getLogger("batch_tasks")
+
+#: Seconds to wait for a scheduler given by address before giving up.
+CONNECT_TIMEOUT = 30.0
+
+
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``), else what :mod:`platform` knows."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return cpu
+
+
+def machine_name() -> str:
+    """``host (CPU model)``: where a task ran."""
+    return f"{socket.gethostname()} ({cpu_model()})"
+
+
+@dataclass(frozen=True)
+class Parallel:
+    """Where the tasks run.
+
+    Parameters
+    ----------
+    workers
+        1: one after the other in this process (no Dask); N > 1: a ``LocalCluster`` of N
+        single-threaded worker processes; None: as many as the machine has cores
+        (``os.cpu_count()``). Ignored with ``scheduler``.
+    scheduler
+        Address of a running Dask scheduler (``tcp://10.0.0.5:8786``).
+    retries
+        Extra tries of a task that raised an error not in the caller's ``errors``
+        (a worker lost mid-task is rescheduled by Dask in any case).
+    progress
+        Draw the progress bar; None: when stderr is a terminal.
+    """
+
+    workers: int | None = 1
+    scheduler: str | None = None
+    retries: int = 2
+    progress: bool | None = None
+
+    def __post_init__(self) -> None:
+        if self.workers is not None and (not isinstance(self.workers, int) or self.workers < 1):
+            raise TaskError(f"workers: expected a whole number >= 1 (or None: one per core), got {self.workers!r}")
+        if self.scheduler is not None and (not isinstance(self.scheduler, str) or not self.scheduler.strip()):
+            raise TaskError(f"scheduler: expected an address like 'tcp://10.0.0.5:8786', got {self.scheduler!r}")
+        if not isinstance(self.retries, int) or self.retries < 0:
+            raise TaskError(f"retries: expected a whole number >= 0, got {self.retries!r}")
+
+    @property
+    def n_workers(self) -> int:
+        """Workers of a LocalCluster (``os.cpu_count()`` for None)."""
+        return self.workers if self.workers is not None else (os.cpu_count() or 1)
+
+    @property
+    def in_process(self) -> bool:
+        """Whether the tasks run in this process (``workers=1``, no scheduler)."""
+        return self.scheduler is None and self.n_workers == 1
+
+    def describe(self) -> str:
+        if self.scheduler is not None:
+            return f"the Dask scheduler at {self.scheduler}"
+        return "this process" if self.in_process else f"a LocalCluster of {self.n_workers} workers"
+
+
+@dataclass(frozen=True)
+class TaskOutcome:
+    """What one task gave.
+
+    Attributes
+    ----------
+    index
+        Position of its input.
+    value
+        ``func(item)``; None when the task failed.
+    error
+        None, or why it failed (``"ExceptionType: message"``).
+    cpu_time
+        Process CPU time [s] of the call, measured on the worker that ran it.
+    wall_time
+        Wall-clock time [s] of the call on that worker.
+    machine
+        :func:`machine_name` of that worker's machine.
+    worker
+        ``"in-process"`` or the Dask worker's address.
+    """
+
+    index: int
+    value: Any
+    error: str | None
+    cpu_time: float
+    wall_time: float
+    machine: str
+    worker: str
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+def _worker_address() -> str:
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().address)
+    except (ImportError, ValueError):
+        return "in-process"
+
+
+def call_task(func: Callable, errors: tuple, index: int, item: Any) -> TaskOutcome:
+    """Run one task and time it where it runs (the function shipped to the workers)."""
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    try:
+        value, error = func(item), None
+    except errors as exc:
+        value, error = None, f"{type(exc).__name__}: {exc}"
+    return TaskOutcome(index, value, error, time.process_time() - cpu0, time.perf_counter() - wall0,
+                       machine_name(), _worker_address())
+
+
+class _Bar:
+    """One bar over the tasks with done / failed / running counts (nothing when off)."""
+
+    def __init__(self, total: int, label: str, enabled: bool | None, slots: int):
+        self.total, self.slots, self.failed, self.done = total, max(1, slots), 0, 0
+        on = sys.stderr.isatty() if enabled is None else enabled
+        self.bar = None
+        if on and total:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc=label, unit="task", file=sys.stderr, leave=True)
+            self._post()
+
+    def _post(self) -> None:
+        running = min(self.slots, self.total - self.done)
+        self.bar.set_postfix_str(f"done {self.done - self.failed}, failed {self.failed}, running {running}")
+
+    def update(self, outcome: TaskOutcome) -> None:
+        self.done += 1
+        self.failed += not outcome.ok
+        if self.bar is not None:
+            self.bar.update(1)
+            self._post()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class TaskPool:
+    """Runs batches of tasks where :class:`Parallel` says; a cluster is started once per pool.
+
+    Use as a context manager (``with TaskPool(Parallel(workers=2)) as pool: ...``) so
+    that several batches share one cluster and it is shut down at the end; without it
+    every :meth:`map` starts and stops its own.
+
+    Parameters
+    ----------
+    parallel
+        Where the tasks run.
+    error
+        Exception class raised for a cluster that cannot be started or reached
+        (the caller's own hierarchy; default :class:`~batch_tasks.errors.TaskError`).
+    warm_up
+        Module-level function run once on every worker when it joins (e.g. loading
+        compiled kernels); its cost is not charged to any task.
+    """
+
+    def __init__(self, parallel: Parallel | None = None, *, error: type[Exception] = TaskError,
+                 warm_up: Callable[[], Any] | None = None):
+        self.parallel = parallel or Parallel()
+        self.error = error
+        self.warm_up = warm_up
+        self._client = None
+        self._cluster = None
+        self._depth = 0
+
+    # -- cluster lifetime --------------------------------------------------------------
+    def __enter__(self) -> "TaskPool":
+        self._depth += 1
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._depth -= 1
+        if self._depth == 0:
+            self.close()
+
+    @property
+    def client(self):
+        """The Dask client (started on first use); None when the tasks run in process."""
+        if self.parallel.in_process:
+            return None
+        if self._client is None:
+            self._client = self._start()
+        return self._client
+
+    def _start(self):
+        from distributed import Client
+
+        p = self.parallel
+        try:
+            if p.scheduler is not None:
+                client = Client(p.scheduler, timeout=f"{CONNECT_TIMEOUT}s")
+            else:
+                from distributed import LocalCluster
+
+                # Every worker a process with one thread: the kernels are not thread-safe to share
+                # and one simulation per core is the unit of work. The dashboard takes a free port.
+                self._cluster = LocalCluster(n_workers=p.n_workers, threads_per_worker=1, processes=True,
+                                             dashboard_address=":0", silence_logs=logging.ERROR)
+                client = Client(self._cluster)
+        except (OSError, TimeoutError) as exc:
+            self.close()
+            raise self.error(f"cannot reach {p.describe()}: {exc}") from None
+        link = getattr(client, "dashboard_link", None)
+        log.info("tasks run on %s; Dask dashboard: %s", p.describe(), link or "not available")
+        if self.warm_up is not None:
+            from .plugin import WarmUp
+
+            client.register_plugin(WarmUp(self.warm_up), name="batch-tasks-warm-up")
+        return client
+
+    def close(self) -> None:
+        """Shut the client and a LocalCluster down (a running cluster stays up)."""
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+    def n_slots(self) -> int:
+        """Tasks that can run at once."""
+        if self.parallel.in_process:
+            return 1
+        return max(1, sum(self.client.nthreads().values()))
+
+    # -- running -----------------------------------------------------------------------
+    def map(self, func: Callable, items: Sequence, *, errors: tuple = (), label: str = "tasks",
+            on_result: Callable[[TaskOutcome], None] | None = None) -> list[TaskOutcome]:
+        """``func(item)`` for every item; outcomes in the order of ``items``.
+
+        Parameters
+        ----------
+        func
+            A module-level (picklable) function of one argument.
+        errors
+            Exception types that fail one task (recorded with the reason) instead of the batch.
+        label
+            Name of the bar.
+        on_result
+            Called in this process with each outcome as it arrives (e.g. to store it).
+        """
+        items = list(items)
+        if not items:
+            return []
+        if self.parallel.in_process:
+            return self._map_here(func, items, tuple(errors), label, on_result)
+        with self:
+            return self._map_cluster(func, items, tuple(errors), label, on_result)
+
+    def _map_here(self, func, items, errors, label, on_result):
+        bar = _Bar(len(items), label, self.parallel.progress, 1)
+        out = []
+        try:
+            for i, item in enumerate(items):
+                o = call_task(func, errors, i, item)
+                out.append(o)
+                bar.update(o)
+                if on_result is not None:
+                    on_result(o)
+        finally:
+            bar.close()
+        return out
+
+    def _map_cluster(self, func, items, errors, label, on_result):
+        from distributed import as_completed
+
+        client = self.client
+        n = len(items)
+        futures = client.map(call_task, [func] * n, [errors] * n, list(range(n)), items, pure=False,
+                             retries=self.parallel.retries, key=[f"{label}-{i}-{os.urandom(4).hex()}" for i in range(n)])
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list[TaskOutcome | None] = [None] * n
+        bar = _Bar(n, label, self.parallel.progress, self.n_slots())
+        try:
+            for fut in as_completed(futures):
+                i = index[fut.key]
+                if fut.status == "finished":
+                    o = fut.result()
+                else:
+                    exc = fut.exception()
+                    if not _lost(exc):
+                        raise exc  # as it would be in process: an error the caller did not list
+                    # Lost for good (its workers kept dying): failed, the rest go on.
+                    o = TaskOutcome(i, None, f"{type(exc).__name__}: {exc}", float("nan"), float("nan"), "", "")
+                results[i] = o
+                bar.update(o)
+                if on_result is not None:
+                    on_result(o)
+        finally:
+            bar.close()
+            client.cancel([f for f in futures if not f.done()])
+        return results  # type: ignore[return-value]
+
+
+def _lost(exc: BaseException) -> bool:
+    """Whether a task's error comes from the cluster (a worker that died) rather than from the task."""
+    from distributed import KilledWorker
+
+    return isinstance(exc, KilledWorker)
+
+
+def run_tasks(func: Callable, items: Sequence, parallel: Parallel | None = None, *, errors: tuple = (),
+              label: str = "tasks") -> list[TaskOutcome]:
+    """``TaskPool(parallel).map(func, items, errors=errors, label=label)`` with its own cluster."""
+    with TaskPool(parallel) as pool:
+        return pool.map(func, items, errors=errors, label=label)

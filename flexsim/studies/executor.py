@@ -1,0 +1,261 @@
+"""The runs of a study as tasks: in this process, on a LocalCluster or on a running Dask cluster.
+
+A study hands :meth:`StudyRuns.run` the (model, settings) pairs it needs and gets the
+outcomes back in the same order; where they ran (:class:`batch_tasks.Parallel`) does not
+change them. What travels to a worker is the model file's path and the settings when the
+model is the file on disk (the worker loads it, SID files included, from the same path:
+a cluster needs the files on a file system every worker sees), else the model object
+itself, pickled.
+
+The per-run cache: every finished run is stored as ``run-<key>.npz`` in ``cache_dir``
+(key: the model's content hash, the settings and the runner), and with ``resume=True`` a
+stored run is reused instead of run again, so an interrupted study continues where it
+stopped. Counts of ran / failed / reused runs are kept for the summary.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from batch_tasks import Parallel, TaskOutcome, TaskPool
+from batch_tasks.errors import TaskError
+from flexsim.errors import FlexsimError
+
+from .runs import RunOutcome, RunSettings, model_hash, simulator_runner
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class FileRun:
+    """A run of the model file ``path`` (loaded on the worker) with ``settings``."""
+
+    path: str
+    settings: RunSettings
+
+
+@dataclass(frozen=True)
+class ObjectRun:
+    """``runner(model, settings)`` with the objects themselves (pickled to the worker)."""
+
+    runner: Callable
+    model: Any
+    settings: RunSettings
+
+
+def run_file(task: FileRun) -> RunOutcome:
+    """Load the model file and run it on the simulator (the task of a study run)."""
+    from flexsim.model import load_model
+
+    return simulator_runner(load_model(task.path), task.settings)
+
+
+def run_object(task: ObjectRun) -> RunOutcome:
+    """``task.runner(task.model, task.settings)``."""
+    return task.runner(task.model, task.settings)
+
+
+def warm_up_kernels() -> None:
+    """Load the simulator's compiled kernels once on a worker (from numba's disk cache).
+
+    Runs a one-body pendulum for a few steps, which calls the rigid-body and joint kernels,
+    so that no task pays the load (or, on a cold cache, the compile).
+    """
+    from flexsim.api import loads
+
+    text = """
+[simulation]
+t_end = 0.02
+integrator = "gen-alpha"
+step = 0.01
+output_step = 0.01
+gravity = [0.0, -9.81, 0.0]
+[bodies.bob]
+type = "rigid"
+mass = 1.0
+inertia = [1e-3, 1e-3, 1e-3]
+position = [0.0, -0.5, 0.0]
+frames = { pivot = { position = [0.0, 0.5, 0.0] } }
+[joints.pin]
+type = "revolute"
+body1 = "world"
+body2 = "bob"
+frame2 = "pivot"
+axis = [0.0, 0.0, 1.0]
+"""
+    loads(text).run(None)
+
+
+def _runner_name(runner: Callable) -> str:
+    """``module.name`` of a runner function, or of its class for a callable object."""
+    name = getattr(runner, "__qualname__", None) or type(runner).__qualname__
+    return f"{getattr(runner, '__module__', None) or type(runner).__module__}.{name}"
+
+
+def _file_path(model) -> str | None:
+    """The model's file when the model is that file's content (then a worker can load it)."""
+    path, text = getattr(model, "path", None), getattr(model, "text", None)
+    if path is None or text is None:
+        return None
+    try:
+        return str(Path(path).absolute()) if Path(path).read_text(encoding="utf-8") == text else None
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def failed_outcome(reason: str, cpu_time: float = 0.0) -> RunOutcome:
+    """A run that could not be carried out (no samples)."""
+    return RunOutcome("failed", reason, 0.0, cpu_time if np.isfinite(cpu_time) else 0.0, np.zeros(0), {}, {})
+
+
+class StudyRuns:
+    """Where a study's runs go, the per-run cache and the counts.
+
+    Parameters
+    ----------
+    workers
+        1: in this process, one after the other (as without Dask); N: a ``LocalCluster``
+        of N single-threaded worker processes; None: one per core.
+    scheduler
+        Address of a running Dask scheduler (``tcp://host:8786``); overrides ``workers``.
+    retries
+        Extra tries of a task whose worker raised a transient error (a killed worker's
+        task is rescheduled by Dask anyway).
+    cache_dir
+        Directory of the per-run cache (None: runs are not stored).
+    resume
+        Reuse the runs stored in ``cache_dir`` instead of running them again.
+    progress
+        Progress bar (None: when stderr is a terminal).
+
+    Use as a context manager to keep one cluster for all the batches of a study.
+    """
+
+    def __init__(self, workers: int | None = 1, scheduler: str | None = None, *, retries: int = 2,
+                 cache_dir: str | os.PathLike | None = None, resume: bool = False, progress: bool | None = None):
+        try:
+            self.parallel = Parallel(workers=workers, scheduler=scheduler, retries=retries, progress=progress)
+        except TaskError as exc:
+            raise FlexsimError(str(exc)) from None
+        if resume and cache_dir is None:
+            raise FlexsimError("resume needs a cache directory (cache_dir) holding the runs of the interrupted study")
+        self.cache_dir = Path(cache_dir) if cache_dir is not None else None
+        self.resume = bool(resume)
+        self.pool = TaskPool(self.parallel, error=FlexsimError, warm_up=warm_up_kernels)
+        self.ran = self.failed = self.reused = 0
+        self.machines: set[str] = set()
+
+    def __enter__(self) -> "StudyRuns":
+        self.pool.__enter__()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.pool.__exit__(*exc)
+
+    @property
+    def slots(self) -> int:
+        """Runs that can go at once (for studies that submit ahead, like the mode ladder)."""
+        return 1 if self.parallel.in_process else self.parallel.n_workers if self.parallel.scheduler is None \
+            else self.pool.n_slots()
+
+    def machine(self) -> str:
+        """The machine line of a study's figures: this one, and the workers' when they ran elsewhere."""
+        from .output import machine_info
+
+        here = machine_info()
+        if self.parallel.in_process or not self.machines:
+            return here
+        return f"{here}; runs on {len(self.machines)} machine(s): {', '.join(sorted(self.machines))}"
+
+    def summary(self) -> str:
+        """``"12 ran (1 failed), 3 reused"``."""
+        return f"{self.ran} ran ({self.failed} failed), {self.reused} reused"
+
+    # -- cache -------------------------------------------------------------------------
+    def _cache_path(self, runner, model, settings: RunSettings) -> Path | None:
+        if self.cache_dir is None:
+            return None
+        key = json.dumps({"model": model_hash(model), "settings": settings.key(), "runner": _runner_name(runner)},
+                         sort_keys=True, default=str)
+        return self.cache_dir / f"run-{hashlib.sha256(key.encode()).hexdigest()[:20]}.npz"
+
+    def _load(self, path: Path | None) -> RunOutcome | None:
+        if path is None or not self.resume or not path.is_file():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                return RunOutcome.from_npz(data)
+        except (OSError, ValueError, KeyError) as exc:
+            log.warning("ignoring unreadable run cache %s (%s)", path, exc)
+            return None
+
+    @staticmethod
+    def _store(path: Path | None, out: RunOutcome) -> None:
+        if path is None:
+            return
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.stem + f".{os.getpid()}.tmp.npz")
+        np.savez(tmp, **out.to_npz_dict())
+        os.replace(tmp, path)
+
+    # -- running -----------------------------------------------------------------------
+    def run(self, runner: Callable, model, settings: Sequence[RunSettings], label: str = "runs") -> list[RunOutcome]:
+        """``runner(model, s)`` for each ``s``, in order (see :meth:`run_pairs`)."""
+        return self.run_pairs(runner, [(model, s) for s in settings], label)
+
+    def run_pairs(self, runner: Callable, pairs: Sequence[tuple[Any, RunSettings]],
+                  label: str = "runs") -> list[RunOutcome]:
+        """``runner(model, settings)`` for each pair, as tasks; outcomes in the order of ``pairs``.
+
+        A run the cache holds (``resume``) is reused; every new run is stored as it
+        arrives, so an interrupt loses only the runs under way. A task Dask could not
+        finish (its workers kept dying) is a failed run with Dask's reason.
+        """
+        outcomes: list[RunOutcome | None] = [None] * len(pairs)
+        paths = [self._cache_path(runner, m, s) for m, s in pairs]
+        todo = []
+        for i, (path, (model, settings)) in enumerate(zip(paths, pairs)):
+            hit = self._load(path)
+            if hit is not None:
+                outcomes[i] = hit
+                self.reused += 1
+            else:
+                todo.append(i)
+        tasks = []
+        for i in todo:
+            model, settings = pairs[i]
+            file = _file_path(model) if runner is simulator_runner else None
+            tasks.append(FileRun(file, settings) if file is not None else ObjectRun(runner, model, settings))
+
+        def arrived(o: TaskOutcome) -> None:
+            i = todo[o.index]
+            out = o.value if o.ok else failed_outcome(f"the task failed: {o.error}", o.cpu_time)
+            if o.machine:
+                out = replace(out, machine=o.machine)
+            outcomes[i] = out
+            self.ran += 1
+            self.failed += not out.ok
+            self.machines.add(o.machine)
+            if o.ok:
+                self._store(paths[i], out)
+
+        if tasks:
+            self.pool.map(_run_task, tasks, label=label, on_result=arrived)
+        return outcomes  # type: ignore[return-value]
+
+
+def _run_task(task: FileRun | ObjectRun) -> RunOutcome:
+    return run_file(task) if isinstance(task, FileRun) else run_object(task)
+
+
+def study_runs(runs: StudyRuns | None) -> StudyRuns:
+    """``runs``, or runs in this process without a cache (what a study does by default)."""
+    return runs if runs is not None else StudyRuns()

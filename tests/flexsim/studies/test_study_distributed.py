@@ -1,0 +1,92 @@
+"""Studies as Dask tasks: the same results as one by one, a killed worker, --resume.
+
+A LocalCluster of 2 single-threaded workers on the pendulum of ``study_models`` (1 s, gen-alpha,
+a few tolerances): short runs, so the cluster's start (a few seconds) dominates.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import study_models as sm
+from dist_helpers import KillOnce, StopAfter
+
+from flexsim.errors import FlexsimError
+from flexsim.studies.executor import StudyRuns
+from flexsim.studies.precision import precision_study
+from flexsim.studies.runs import RunSettings, simulator_runner
+from flexsim.studies.stability import stability_study
+
+pytest.importorskip("distributed")
+
+TOLS = (1e-3, 1e-4, 1e-5)
+KW = dict(integrators=["gen-alpha", "gen-alpha-fixed"], tolerances=TOLS, steps=[2e-2, 1e-2],
+          reference="gen-alpha", reference_tolerance=1e-8, budget=30.0)
+
+
+def _spec(tmp_path):
+    import flexsim
+
+    return flexsim.load(sm.pendulum(tmp_path)).spec
+
+
+def test_local_cluster_equals_serial_and_survives_a_killed_worker(tmp_path):
+    """Two workers give the very numbers of one process (same code on the same inputs: the errors
+    are computed from bit-identical samples); a worker killed mid-study loses no run."""
+    spec = _spec(tmp_path)
+    serial = precision_study(spec, **KW)
+    with StudyRuns(workers=2, progress=False) as runs:
+        dist = precision_study(spec, **KW, runs=runs)
+        assert runs.summary() == f"{len(serial.points)} ran (0 failed), 0 reused"
+        killed = stability_study(spec, runner=KillOnce(tmp_path / "killed", 1e-4), **KW, runs=runs)
+    key = [(p.method, p.setting, p.status, dict(p.errors), p.steps) for p in serial.points]
+    assert [(p.method, p.setting, p.status, dict(p.errors), p.steps) for p in dist.points] == key
+    assert "runs on 1 machine(s)" in dist.machine
+    assert (tmp_path / "killed").is_file(), "the runner never killed its worker"
+    reference = stability_study(spec, **KW)
+    assert [(c.method, c.setting, c.verdict, c.error) for c in killed.cells] == \
+        [(c.method, c.setting, c.verdict, c.error) for c in reference.cells]
+    assert all(c.verdict == "ok" for c in killed.cells if c.setting == 1e-4)
+
+
+def test_resume_reruns_nothing_finished(tmp_path):
+    """A study stopped by Ctrl-C after 2 runs: --resume runs only the others, same results."""
+    spec = _spec(tmp_path)
+    cache = tmp_path / "cache"
+    first = StopAfter(2)
+    with pytest.raises(KeyboardInterrupt):
+        stability_study(spec, runner=first, use_reference=False, **KW, runs=StudyRuns(cache_dir=cache))
+    again = StopAfter(None)
+    runs = StudyRuns(cache_dir=cache, resume=True)
+    smap = stability_study(spec, runner=again, use_reference=False, **KW, runs=runs)
+    n = len(smap.cells)
+    assert len(again.calls) == n - 2 and runs.summary() == f"{n - 2} ran (0 failed), 2 reused"
+    assert first.calls[0] not in again.calls and first.calls[1] not in again.calls
+    fresh = stability_study(spec, use_reference=False, **KW)
+    assert [(c.setting, c.verdict, c.t_reached) for c in smap.cells] == \
+        [(c.setting, c.verdict, c.t_reached) for c in fresh.cells]
+
+
+def test_run_options_are_checked():
+    with pytest.raises(FlexsimError, match="workers: expected a whole number >= 1"):
+        StudyRuns(workers=0)
+    with pytest.raises(FlexsimError, match="resume needs a cache directory"):
+        StudyRuns(resume=True)
+    with pytest.raises(FlexsimError, match="scheduler: expected an address"):
+        StudyRuns(scheduler=" ")
+
+
+def test_cached_run_keeps_samples_and_machine(tmp_path):
+    spec = _spec(tmp_path)
+    runs = StudyRuns(cache_dir=tmp_path / "c")
+    out, = runs.run(simulator_runner, spec,
+                    [RunSettings(tolerance=1e-4)])
+    again = StudyRuns(cache_dir=tmp_path / "c", resume=True)
+    back, = again.run(simulator_runner, spec,
+                      [RunSettings(tolerance=1e-4)])
+    assert again.reused == 1 and again.ran == 0 and back.machine == out.machine != ""
+    for name in out.signals:
+        np.testing.assert_array_equal(back.signals[name], out.signals[name])
+    assert math.isclose(back.cpu_time, out.cpu_time)
