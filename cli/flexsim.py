@@ -13,6 +13,7 @@ SUBCOMMANDS = {
     "beam-sid": ("cli.flexsim_beam_sid", "write the SID of a beam body of a model"),
     "animate": ("cli.flexsim_animate", "animate a results file (PVD, GLB, OBJ)"),
     "study": ("cli.flexsim_study", "speed/accuracy studies: precision, stability, modes"),
+    "sweep": ("cli.flexsim_sweep", "run a model over a grid of parameter values (--set KEY=V1,V2,...)"),
 }
 
 
