@@ -1,4 +1,9 @@
-"""``fembs reduce MESH``: solid FE mesh -> Craig-Bampton -> SID file."""
+"""``fembs reduce MESH [MESH ...]``: solid FE mesh -> Craig-Bampton -> SID file.
+
+Several meshes are reduced as independent tasks (``--workers N`` / ``--scheduler ADDRESS``,
+docs/distributed.md), each writing its SID beside its mesh (or into ``--output-dir``) and a
+``<sid>.summary.txt``; a mesh that fails is reported and the others finish.
+"""
 
 from __future__ import annotations
 
@@ -6,13 +11,17 @@ import argparse
 import os
 import sys
 import time
+from dataclasses import dataclass
+from pathlib import Path
 
 from fembs_py.errors import FembsError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("mesh", help="mesh file: .msh (gmsh 2.2/4.x), .inp (Abaqus), .bdf (Nastran)")
-    p.add_argument("-o", "--output", help="SID file to write (default: MESH with .sid.h5 beside it)")
+    p.add_argument("mesh", nargs="+", help="mesh file(s): .msh (gmsh 2.2/4.x), .inp (Abaqus), .bdf (Nastran); "
+                   "several are reduced as independent tasks with the same options")
+    p.add_argument("-o", "--output", help="SID file to write (default: MESH with .sid.h5 beside it; one mesh only)")
+    p.add_argument("--output-dir", help="directory of the SID files of several meshes (default: beside each mesh)")
     p.add_argument("--material", help="material for every element: steel|aluminium|titanium or E,NU,RHO "
                    "(in --units); default: the deck's sections/MAT1, else the mesh's 'material:<name>' groups")
     p.add_argument("--units", default="m-kg-s", choices=["m-kg-s", "mm-t-s", "mm-kg-ms"],
@@ -49,95 +58,176 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "kept eigenfrequency)")
     p.add_argument("--geometric-stiffness", action="store_true",
                    help="add geometric stiffness (stress stiffening) of the unit load cases to the SID")
+    from cli import _parallel
+
+    _parallel.add_arguments(p, resume=False)
     from fembs_py.api import DAMPING, FRAME, NODES, UNITS
 
     p.set_defaults(frame=FRAME, units=UNITS, damping=DAMPING, nodes=NODES)  # fembs_py.reduce's defaults
 
 
-def _output(args) -> str:
+def _output(args, mesh: str) -> str:
     """The SID file name, checked before any work (suffix, directory) so a run never fails at its end."""
     from fembs_py.reduction.pipeline import default_output
     from fembs_py.sid.io import check_sid_output, format_of
 
     if args.output is None:
-        out = str(default_output(args.mesh, args.format or "h5"))
+        out = str(default_output(mesh, args.format or "h5"))
+        if args.output_dir is not None:
+            out = os.path.join(args.output_dir, os.path.basename(out))
     else:
         out = args.output
         fmt = format_of(out).name
         if args.format is not None and args.format != fmt:
             raise FembsError(f"--format {args.format} does not match the output name {args.output!r}")
-    check_sid_output(out, {args.mesh: "the mesh file"})
+    check_sid_output(out, {mesh: "the mesh file"})
     return out
 
 
-def run(args) -> int:
+def _plan(args, mesh: str) -> dict:
     from fembs_py.api import flag_name, reduce_plan
-    from fembs_py.reduction.pipeline import peak_memory_mb, run_reduce
 
-    if not os.path.isfile(args.mesh):
+    if not os.path.isfile(mesh):
         from fembs_py.mesh.read import read_mesh
 
-        read_mesh(args.mesh)  # raises the reader's 'no such mesh file' / 'is a directory' error
-    out = _output(args)
+        read_mesh(mesh)  # raises the reader's 'no such mesh file' / 'is a directory' error
     # the one definition of the options, their defaults and checks (fembs_py.reduce uses it too)
-    plan = reduce_plan(args.mesh, modes=args.modes, fmax=args.fmax, frame=args.frame, frm=args.frm,
+    return reduce_plan(mesh, modes=args.modes, fmax=args.fmax, frame=args.frame, frm=args.frm,
                        geometric_stiffness=args.geometric_stiffness, material=args.material, units=args.units,
                        coupling=args.coupling, nodes=args.nodes, damping=args.damping, order=args.order,
                        fixed_modes=args.fixed_modes, cutoff=args.cutoff, frm_shift=args.frm_shift,
                        basis=args.basis, validate=not args.no_validate, surface=not args.no_surface, spell=flag_name)
+
+
+def run(args) -> int:
+    meshes = list(args.mesh)
+    if len(meshes) > 1 and args.output is not None:
+        raise FembsError(f"-o names one SID file but {len(meshes)} meshes are given: drop -o (each SID goes "
+                         "beside its mesh) or give --output-dir DIR")
+    if args.output_dir is not None and not os.path.isdir(args.output_dir):
+        raise FembsError(f"--output-dir {args.output_dir!r}: no such directory")
+    jobs = []
+    for m in meshes:  # every mesh, output and option checked before any reduction starts
+        _plan(args, m)
+        jobs.append(ReduceJob(m, _output(args, m)))
+    twice = sorted({j.output for j in jobs if [k.output for k in jobs].count(j.output) > 1})
+    if twice:
+        raise FembsError(f"two meshes would write the same SID file {twice[0]!r}")
+    if len(jobs) == 1 and args.workers == 1 and args.scheduler is None:
+        print(reduce_one(jobs[0], args, progress=sys.stderr.isatty()))
+        return 0
+    return _reduce_many(jobs, args)
+
+
+@dataclass(frozen=True)
+class ReduceJob:
+    """One mesh of a batch and where its SID goes."""
+
+    mesh: str
+    output: str
+
+
+def reduce_task(item: tuple) -> str:
+    """The task of one mesh: reduce, write the SID and ``<sid>.summary.txt``; the summary text."""
+    job, args = item
+    text = reduce_one(job, args, progress=False)
+    from fembs_py.sid.io import atomic_output
+
+    with atomic_output(Path(job.output + ".summary.txt")) as tmp:
+        tmp.write_text(text + "\n", encoding="utf-8")
+    return text
+
+
+def _reduce_many(jobs, args) -> int:
+    import logging
+
+    from batch_tasks import Parallel, TaskPool
+    from batch_tasks.errors import TaskError
+    from cli import _parallel
+    from fembs_py.sid.errors import SIDError
+
+    try:
+        parallel = Parallel(**_parallel.options(args, FembsError))
+    except TaskError as exc:
+        raise FembsError(str(exc)) from None
+    logging.getLogger("batch_tasks").setLevel(logging.INFO)
+    plain = argparse.Namespace(**{k: v for k, v in vars(args).items() if not k.startswith("_")})
+    with TaskPool(parallel, error=FembsError) as pool:
+        outcomes = pool.map(reduce_task, [(j, plain) for j in jobs], errors=(FembsError, SIDError, OSError),
+                            label="reduce")
+    failed = 0
+    for job, o in zip(jobs, outcomes):
+        if o.ok:
+            print(o.value)
+            print(f"  (CPU {o.cpu_time:.3g} s on {o.machine}; summary {job.output}.summary.txt)")
+        else:
+            failed += 1
+            print(f"fembs reduce: {job.mesh} FAILED: {o.error}")
+    print(f"fembs reduce: {len(jobs)} meshes, {len(jobs) - failed} reduced, {failed} failed")
+    return 1 if failed else 0
+
+
+def reduce_one(job: ReduceJob, args, progress: bool) -> str:
+    """Reduce one mesh into ``job.output``; the summary the command prints."""
+    from fembs_py.reduction.pipeline import peak_memory_mb, run_reduce
+
+    plan = _plan(args, job.mesh)
     opts = plan["options"]
+    out = job.output
     t0 = time.perf_counter()
-    tty = sys.stderr.isatty()
 
-    def progress(stage: str) -> None:
-        msg = f"[{time.perf_counter() - t0:7.2f} s] {stage} ..."
-        print(msg, file=sys.stderr, flush=True) if tty else None
+    def report(stage: str) -> None:
+        if progress:
+            sys.stderr.write(f"[{time.perf_counter() - t0:7.2f} s] {stage} ...\n")
+            sys.stderr.flush()
 
-    res = run_reduce(args.mesh, **plan, output=out, progress=progress)
+    lines: list[str] = []
+    say = lines.append
+    res = run_reduce(job.mesh, **plan, output=out, progress=report)
     total = time.perf_counter() - t0
     red = res.reduction
     mesh = red.fe.mesh
-    print(f"fembs reduce: {args.mesh} -> {out}")
-    print(f"  mesh      {mesh.n_nodes} nodes, {mesh.n_elements} tet{10 if mesh.order == 2 else 4}, "
+    say(f"fembs reduce: {job.mesh} -> {out}")
+    say(f"  mesh      {mesh.n_nodes} nodes, {mesh.n_elements} tet{10 if mesh.order == 2 else 4}, "
           f"{red.fe.n_dofs} DOFs, mass {res.sid.mass:.6g} kg"
           + (f", {mesh.n_reoriented} element(s) reoriented" if mesh.n_reoriented else "")
           + ("" if args.units == "m-kg-s" else f" (read in {args.units}, SI here)"))
-    print(f"  coupling  {red.coupling.kind}, interfaces " + ", ".join(i.name for i in red.coupling.interfaces))
-    print(f"  frame     {red.frame}; CB basis ({opts.basis}) {red.coupling.n_boundary} constraint + "
+    say(f"  coupling  {red.coupling.kind}, interfaces " + ", ".join(i.name for i in red.coupling.interfaces))
+    say(f"  frame     {red.frame}; CB basis ({opts.basis}) {red.coupling.n_boundary} constraint + "
           f"{len(red.cb.fixed_frequencies)} {'fixed-interface modes' if opts.basis == 'hcb' else 'interior vectors'}")
     kinds = res.frm.kinds if res.frm is not None else ("eigen",) * red.nq
-    print(f"  modes     {red.nq}" + (f" ({res.frm.n_frm} frequency-response modes)" if res.frm else ""))
+    say(f"  modes     {red.nq}" + (f" ({res.frm.n_frm} frequency-response modes)" if res.frm else ""))
     rep = res.validation
-    print(f"  {'mode':>4} {'kind':<5} {'f [Hz]':>12} {'full FE [Hz]':>13} {'rel. err':>9}")
+    say(f"  {'mode':>4} {'kind':<5} {'f [Hz]':>12} {'full FE [Hz]':>13} {'rel. err':>9}")
     for k, f in enumerate(red.frequencies):
         if rep is not None and k < len(rep.f_full):
-            print(f"  {k + 1:4d} {kinds[k]:<5} {f:12.6g} {rep.f_full[k]:13.6g} {rep.frequency_error[k]:9.1e}")
+            say(f"  {k + 1:4d} {kinds[k]:<5} {f:12.6g} {rep.f_full[k]:13.6g} {rep.frequency_error[k]:9.1e}")
         else:
-            print(f"  {k + 1:4d} {kinds[k]:<5} {f:12.6g} {'-':>13} {'-':>9}")
+            say(f"  {k + 1:4d} {kinds[k]:<5} {f:12.6g} {'-':>13} {'-':>9}")
     if res.frm is not None:
-        print("  " + res.frm.table().replace("\n", "\n  "))
+        say("  " + res.frm.table().replace("\n", "\n  "))
     if args.geometric_stiffness:
         cases = res.sid.load_cases
         kinds_lc = sorted({c.kind for c in cases})
-        print(f"  geometric stiffness: {len(cases)} unit load cases ("
+        say(f"  geometric stiffness: {len(cases)} unit load cases ("
               + ", ".join(f"{sum(c.kind == k for c in cases)} {k}" for k in kinds_lc) + ")")
     if rep is None and not args.no_validate:
-        print(f"  validation: {res.sid.provenance.get('validation', 'not validated')}")
+        say(f"  validation: {res.sid.provenance.get('validation', 'not validated')}")
     if rep is not None:
         import numpy as np
 
         e = np.abs(rep.static_error)
         worst = int(np.argmax(e))
-        print(f"  static deflection at interfaces: max rel. error {e.max():.2e} ({rep.cases[worst]}), "
+        say(f"  static deflection at interfaces: max rel. error {e.max():.2e} ({rep.cases[worst]}), "
               f"median {np.median(e):.2e}  (details: fembs validate)")
         if e.max() > 0.01 and res.frm is None:
-            print("  (eigenmodes alone miss the local and axial deflection at the interfaces; "
+            say("  (eigenmodes alone miss the local and axial deflection at the interfaces; "
                   "--frm INTERFACE adds frequency-response modes that restore it)")
-    print(f"  {'stage':<26} {'time [s]':>9}")
+    say(f"  {'stage':<26} {'time [s]':>9}")
     for name, t in res.timings.items():
-        print(f"  {name:<26} {t:9.3f}")
-    print(f"  {'total':<26} {total:9.3f}")
+        say(f"  {name:<26} {t:9.3f}")
+    say(f"  {'total':<26} {total:9.3f}")
     fac = red.cb.factor
     solver = fac.backend + ("" if fac.memory_mb is None else f", K_ii factor {fac.memory_mb:.0f} MB")
-    print(f"  peak memory {peak_memory_mb():.0f} MB  (sparse solver: {solver})")
-    return 0
+    say(f"  peak memory {peak_memory_mb():.0f} MB  (sparse solver: {solver})")
+    return "\n".join(lines)
