@@ -63,27 +63,35 @@ def run_object(task: ObjectRun) -> RunOutcome:
     return task.runner(task.model, task.settings)
 
 
-def warm_up_kernels() -> None:
-    """Load the simulator's compiled kernels once on a worker (from numba's disk cache).
-
-    Runs a one-body pendulum for a few steps, which calls the rigid-body and joint kernels,
-    so that no task pays the load (or, on a cold cache, the compile).
-    """
-    from flexsim.api import loads
-
-    text = """
+#: The warm-up scene: a flexible beam (one bending mode) on a revolute joint and a rigid pendulum,
+#: 20 ms: it calls the rigid-body, joint and flexible-body kernels and the beam-form cache.
+WARM_UP_MODEL = """
 [simulation]
 t_end = 0.02
 integrator = "gen-alpha"
-step = 0.01
+step = 0.005
 output_step = 0.01
 gravity = [0.0, -9.81, 0.0]
+second_order = true
+[bodies.strip]
+type = "beam"
+length = 0.5
+material = "steel"
+section = { type = "rectangle", width = 0.004, height = 0.04 }
+boundary = "clamped-free"
+modes = { bending_xy = [1] }
 [bodies.bob]
 type = "rigid"
 mass = 1.0
 inertia = [1e-3, 1e-3, 1e-3]
 position = [0.0, -0.5, 0.0]
 frames = { pivot = { position = [0.0, 0.5, 0.0] } }
+[joints.shaft]
+type = "revolute"
+body1 = "world"
+body2 = "strip"
+frame2 = "a"
+axis = [0.0, 0.0, 1.0]
 [joints.pin]
 type = "revolute"
 body1 = "world"
@@ -91,7 +99,18 @@ body2 = "bob"
 frame2 = "pivot"
 axis = [0.0, 0.0, 1.0]
 """
-    loads(text).run(None)
+
+
+def warm_up_kernels() -> None:
+    """Load the simulator's compiled kernels once on a worker (from numba's disk cache).
+
+    Runs :data:`WARM_UP_MODEL` in memory, so that no task pays the load (or, on a cold
+    cache, the compile: then the first worker compiles and writes the cache, which every
+    later worker on a machine that shares ``NUMBA_CACHE_DIR`` loads).
+    """
+    from flexsim.api import loads
+
+    loads(WARM_UP_MODEL).run(None)
 
 
 def _runner_name(runner: Callable) -> str:
