@@ -110,6 +110,12 @@ def study_runs(args, out: Path):
     return StudyRuns(**_parallel.options(args, FlexsimError), cache_dir=out / "cache" / "runs", resume=args.resume)
 
 
+def write_outputs(args, kind: str, result, out: Path, writer) -> dict:
+    """The files of a study (``writer``: its charts and tables); the one place where a further
+    report format (an option of ``args``) adds its files for every study ``kind``."""
+    return writer(result, out)
+
+
 def _print_runs(runs) -> None:
     print(f"  runs: {runs.summary()}")
 
@@ -199,7 +205,7 @@ def run(args) -> int:
 
         with study_runs(args, out) as runs:
             study = precision_study(_load(args, out), **_sweep_kwargs(args, out), runs=runs)
-        paths = write_precision(study, out)
+        paths = write_outputs(args, "precision", study, out, write_precision)
         _print_runs(runs)
         print(f"work-precision of {study.model}: {len(study.points)} runs, reference {study.reference} "
               f"(self error {fmt_error(study.reference_floor)})")
@@ -220,7 +226,7 @@ def run(args) -> int:
             kw["wrong_threshold"] = args.wrong_threshold
         with study_runs(args, out) as runs:
             smap = stability_study(_load(args, out), **kw, runs=runs)
-        paths = write_stability(smap, out)
+        paths = write_outputs(args, "stability", smap, out, write_stability)
         _print_runs(runs)
         for r in smap.limits():
             print(f"  {r['model']} {r['method']:34s} loosest ok {r['setting_name']} {r['loosest_ok']:.0e}; "
@@ -242,7 +248,7 @@ def run(args) -> int:
                             settings=RunSettings(t_end=args.t_end, output_step=args.output_step),
                             workdir=out / "variants", patience=args.patience, full_sweep=args.full_sweep,
                             bodies=args.bodies, runs=runs)
-    paths = write_modes(study, out)
+    paths = write_outputs(args, "modes", study, out, write_modes)
     _print_runs(runs)
     c = study.chosen
     print(f"smallest model meeting tol {study.tol:g}: {c.order.describe()}")
