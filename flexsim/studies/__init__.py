@@ -5,6 +5,8 @@
 :func:`~flexsim.studies.runs.simulator_runner`), so each study's logic can run
 on a stand-in. Charts and tables: ``write_precision``, ``write_stability``,
 ``write_modes``. ``auto_mode_band(model)`` is the rule behind ``modes = "auto"``.
+Where the runs go (in process, a LocalCluster, a Dask scheduler; per-run cache and resume):
+``StudyRuns`` (``runs=`` of every study). Parameter sweeps: ``run_sweep``, ``write_sweep``.
 Submodules are imported on use (matplotlib only when a chart is drawn).
 """
 
@@ -18,6 +20,7 @@ _LAZY = {
     "classify": "stability",
     "modes_study": "modes", "write_modes": "modes", "ModesStudy": "modes",
     "auto_mode_band": "bands", "select_modes_in_band": "bands",
+    "StudyRuns": "executor", "run_sweep": "sweep", "write_sweep": "sweep", "parse_set": "sweep",
 }
 
 __all__ = sorted(_LAZY)

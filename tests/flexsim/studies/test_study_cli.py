@@ -123,3 +123,27 @@ def test_modes_cli_default_tol_and_signals(tmp_path, capsys):
     data = json.loads((tmp_path / "out" / "modes-spin2.json").read_text())
     assert data["tol"] == 0.01 and data["signals"] == ["bodies.beam.node.b.displacement.y"]
     assert "runs: " in text and "0 reused" in text
+
+
+def test_study_cli_on_two_workers_then_resume(tmp_path, capsys, caplog):
+    """--workers 2 gives the serial table (errors bit for bit, CPU times aside) and logs the
+    dashboard; --resume then reuses every run."""
+    pytest.importorskip("distributed")
+    import csv
+
+    model = sm.pendulum(tmp_path)
+    args = ["study", "precision", str(model), "--integrators", "gen-alpha", "--tolerances", "1e-3", "1e-5",
+            "--reference-tolerance", "1e-8"]
+    assert main([*args, "-o", str(tmp_path / "one")]) == 0
+    capsys.readouterr()
+    assert main([*args, "-o", str(tmp_path / "two"), "--workers", "2"]) == 0
+    assert "runs: 2 ran (0 failed), 0 reused" in capsys.readouterr().out
+    assert "tasks run on a LocalCluster of 2 workers; Dask dashboard: " in caplog.text
+
+    def table(d):
+        with open(tmp_path / d / "precision-pendulum.csv", newline="") as fh:
+            return [{k: v for k, v in r.items() if k != "cpu_time"} for r in csv.DictReader(fh)]
+
+    assert table("two") == table("one")
+    assert main([*args, "-o", str(tmp_path / "two"), "--resume"]) == 0
+    assert "runs: 0 ran (0 failed), 2 reused" in capsys.readouterr().out
