@@ -109,7 +109,7 @@ def sweep_bench(workers: int, out: Path, t_end: float) -> dict:
         warm = _warm_up_cpu(runs)
     cpu = [p.cpu_time for p in sw.points]
     return {"workers": workers, "points": len(sw.points), "failed": sw.counts["failed"], "wall_s": wall,
-            "task_cpu_sum_s": sum(cpu), "task_cpu_median_s": statistics.median(cpu), "load_before": l0,
+            "task_cpu_sum_s": sum(cpu), "task_cpu_max_s": max(cpu), "task_cpu_median_s": statistics.median(cpu), "load_before": l0,
             "load_after": l1, "warm_up_cpu_s": warm}
 
 
@@ -147,7 +147,8 @@ def stability_bench(workers: int, cache: Path, quick: bool) -> dict:
 
         _, wall, l0, l1 = _timed(all_scenes)
     return {"workers": workers, "scenes": scenes, "runs": len(cells), "wall_s": wall,
-            "run_cpu_sum_s": sum(c.cpu_time for c in cells), "load_before": l0, "load_after": l1,
+            "run_cpu_sum_s": sum(c.cpu_time for c in cells), "run_cpu_max_s": max(c.cpu_time for c in cells),
+            "load_before": l0, "load_after": l1,
             "verdicts": [c.verdict for c in cells]}
 
 
