@@ -261,7 +261,14 @@ class TaskPool:
             self._client.close()
             self._client = None
         if self._cluster is not None:
-            self._cluster.close()
+            # A worker slow to exit at shutdown is killed by its nanny; expected, not worth a warning.
+            nanny = logging.getLogger("distributed.nanny")
+            level = nanny.level
+            nanny.setLevel(logging.ERROR)
+            try:
+                self._cluster.close()
+            finally:
+                nanny.setLevel(level)
             self._cluster = None
 
     def n_slots(self) -> int:

@@ -28,7 +28,8 @@ def add_arguments(p: argparse.ArgumentParser, *, resume: bool = True) -> None:
 def options(args, error: type[Exception]) -> dict:
     """``workers`` / ``scheduler`` of the parsed arguments (checked; ``error`` names the option).
 
-    Logs the dashboard address (the ``batch_tasks`` logger at INFO) when a cluster is used.
+    When a cluster is used the dashboard address is shown (the ``batch_tasks`` logger at
+    INFO) and Dask's own INFO lines are not (unless ``-vv``).
     """
     workers = args.workers
     if workers is not None and workers < 1:
@@ -37,4 +38,9 @@ def options(args, error: type[Exception]) -> dict:
         raise error("--scheduler: expected an address like tcp://10.0.0.5:8786, got an empty string")
     if args.scheduler is not None or workers != 1:
         logging.getLogger("batch_tasks").setLevel(logging.INFO)
+        # Dask sets its loggers to INFO when imported: its start-up chatter only with -vv.
+        import distributed  # noqa: F401
+
+        if getattr(args, "verbose", 0) < 2:
+            logging.getLogger("distributed").setLevel(logging.WARNING)
     return {"workers": workers, "scheduler": args.scheduler}
