@@ -322,44 +322,58 @@ def run_sweep(model_path, sets: Sequence[tuple[str, Sequence]], directory, *, zi
                  tuple(done[i] for i in range(len(tasks))), zipped, runs.machine(), counts)
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def plot_sweep(sweep: Sweep, signal: str, path) -> Path:
-    """The figures of ``signal`` over the swept key(s): against the first key's values when it is
-    the only key and numeric, else against the point number (tick labels: the values)."""
+    """One panel per figure (final, max, min, RMS) of ``signal`` over the first swept key.
+
+    The first key is the x axis (its values when they are numbers, log-scaled when they
+    span more than a factor 50, else one tick per value); a grid over more keys draws one
+    line per combination of the others. Failed points are left out and counted in the title.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     pts = list(sweep.points)
-    key = sweep.keys[0]
-    numeric = len(sweep.keys) == 1 and all(isinstance(p.values[key], (int, float)) and
-                                           not isinstance(p.values[key], bool) for p in pts)
-    x = [float(p.values[key]) if numeric else p.index for p in pts]
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
-    for f, mark in zip(FIGURES, "os^d"):
-        y = [p.figures.get(signal, {}).get(f, math.nan) if p.ok else math.nan for p in pts]
-        ax.plot(x, y, mark + "-", label=f)
-    failed = [p for p in pts if not p.ok]
-    for p in failed:
-        ax.axvline(float(p.values[key]) if numeric else p.index, color="red", lw=0.8, ls=":")
-    if numeric:
-        ax.set_xlabel(key)
-        vals = [v for v in x if v > 0]
-        if len(vals) == len(x) and len(x) > 2 and max(vals) / min(vals) > 50:
+    key, rest = sweep.keys[0], sweep.keys[1:]
+    firsts = list(dict.fromkeys(_show(p.values[key]) for p in pts))
+    numeric = all(_is_number(p.values[key]) for p in pts)
+
+    def xpos(p) -> float:
+        return float(p.values[key]) if numeric else float(firsts.index(_show(p.values[key])))
+
+    groups: dict[tuple, list] = {}
+    for p in pts:
+        tag = () if sweep.zipped else tuple(_show(p.values[k]) for k in rest)
+        groups.setdefault(tag, []).append(p)
+    fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.4), sharex=True)
+    for ax, f in zip(axes.flat, FIGURES):
+        for tag, members in groups.items():
+            members = sorted(members, key=xpos)
+            y = [p.figures.get(signal, {}).get(f, math.nan) if p.ok else math.nan for p in members]
+            label = ", ".join(f"{k}={v}" for k, v in zip(rest, tag)) if tag else None
+            ax.plot([xpos(p) for p in members], y, "o-", ms=4, label=label)
+        ax.set_title(f"{f} of {signal}", fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.tick_params(labelsize=7)
+    vals = [xpos(p) for p in pts]
+    for ax in axes[1]:
+        ax.set_xlabel(key + ("  (zipped with " + ", ".join(rest) + ")" if sweep.zipped and rest else ""), fontsize=8)
+        if numeric and min(vals) > 0 and max(vals) / min(vals) > 50:
             ax.set_xscale("log")
-    else:
-        ax.set_xticks(x)
-        ax.set_xticklabels(["\n".join(f"{_show(v)}" for v in p.values.values()) for p in pts], fontsize=6)
-        ax.set_xlabel(" / ".join(sweep.keys) + ("  (zipped)" if sweep.zipped else ""))
-    ax.set_ylabel(signal)
-    title = f"Sweep of {sweep.model}: {signal}"
-    if failed:
-        title += f"  ({len(failed)} failed, dotted red)"
-    ax.set_title(title, fontsize=9)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+        if not numeric:
+            ax.set_xticks(range(len(firsts)))
+            ax.set_xticklabels([str(v) for v in firsts], fontsize=7)
+    if len(groups) > 1:
+        axes[0][0].legend(fontsize=6)
+    failed = sum(not p.ok for p in pts)
+    fig.suptitle(f"Sweep of {sweep.model}" + (f"  ({failed} failed points not drawn)" if failed else ""), fontsize=9)
     fig.text(0.01, 0.005, f"machine: {sweep.machine}", fontsize=5)
-    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.tight_layout(rect=(0, 0.03, 1, 0.97))
     out = save_figure(fig, path)
     plt.close(fig)
     return out
