@@ -101,16 +101,53 @@ axis = [0.0, 0.0, 1.0]
 """
 
 
+#: Compiles of flexsim kernels in this process: during the warm-up and after it (numba reports a
+#: compile only when its disk cache has no entry; loading from the cache is not counted).
+_COMPILES = {"warm_up": 0, "after": 0, "phase": "before", "listener": None}
+
+
+def _count_compiles() -> None:
+    """Count numba's compile events of flexsim kernels in this process (idempotent)."""
+    if _COMPILES["listener"] is not None:
+        return
+    from numba.core import event
+
+    class _Counter(event.Listener):
+        def on_start(self, ev) -> None:
+            disp = (ev.data or {}).get("dispatcher")
+            if (getattr(getattr(disp, "py_func", None), "__module__", "") or "").startswith("flexsim."):
+                key = "warm_up" if _COMPILES["phase"] == "warm_up" else "after"
+                _COMPILES[key] += 1
+
+        def on_end(self, ev) -> None:
+            pass
+
+    _COMPILES["listener"] = _Counter()
+    event.register("numba:compile", _COMPILES["listener"])
+
+
+def kernel_compiles() -> dict[str, int]:
+    """``{"warm_up": n, "after": m}``: kernels this process compiled in its warm-up and since
+    (``after`` stays 0 when the warm-up covered what the tasks run: no task compiles)."""
+    return {"warm_up": _COMPILES["warm_up"], "after": _COMPILES["after"]}
+
+
 def warm_up_kernels() -> None:
     """Load the simulator's compiled kernels once on a worker (from numba's disk cache).
 
     Runs :data:`WARM_UP_MODEL` in memory, so that no task pays the load (or, on a cold
     cache, the compile: then the first worker compiles and writes the cache, which every
-    later worker on a machine that shares ``NUMBA_CACHE_DIR`` loads).
+    later worker on a machine that shares ``NUMBA_CACHE_DIR`` loads). Compiles are counted
+    from here on (:func:`kernel_compiles`).
     """
     from flexsim.api import loads
 
-    loads(WARM_UP_MODEL).run(None)
+    _count_compiles()
+    _COMPILES["phase"] = "warm_up"
+    try:
+        loads(WARM_UP_MODEL).run(None)
+    finally:
+        _COMPILES["phase"] = "after"
 
 
 def _runner_name(runner: Callable) -> str:

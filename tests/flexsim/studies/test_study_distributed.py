@@ -14,7 +14,7 @@ import study_models as sm
 from dist_helpers import KillOnce, StopAfter
 
 from flexsim.errors import FlexsimError
-from flexsim.studies.executor import StudyRuns
+from flexsim.studies.executor import StudyRuns, kernel_compiles
 from flexsim.studies.precision import precision_study
 from flexsim.studies.runs import RunSettings, simulator_runner
 from flexsim.studies.stability import stability_study
@@ -40,7 +40,12 @@ def test_local_cluster_equals_serial_and_survives_a_killed_worker(tmp_path):
     with StudyRuns(workers=2, progress=False) as runs:
         dist = precision_study(spec, **KW, runs=runs)
         assert runs.summary() == f"{len(serial.points)} ran (0 failed), 0 reused"
+        # the kernels were loaded (or compiled) once per worker by the warm-up: no task compiled
+        compiles = runs.pool.client.run(kernel_compiles)
+        assert len(compiles) == 2 and all(c["after"] == 0 for c in compiles.values()), compiles
         killed = stability_study(spec, runner=KillOnce(tmp_path / "killed", 1e-4), **KW, runs=runs)
+        # also on the worker started in place of the killed one (if it has joined yet)
+        assert all(c["after"] == 0 for c in runs.pool.client.run(kernel_compiles).values())
     key = [(p.method, p.setting, p.status, dict(p.errors), p.steps) for p in serial.points]
     assert [(p.method, p.setting, p.status, dict(p.errors), p.steps) for p in dist.points] == key
     assert "runs on 1 machine(s)" in dist.machine
