@@ -15,6 +15,7 @@ SUBCOMMANDS = {
     "study": ("cli.flexsim_study", "speed/accuracy studies: precision, stability, modes"),
     "fmu": ("cli.flexsim_fmu", "export a model as an FMI 2.0 co-simulation FMU"),
     "report": ("cli.flexsim_report", "one self-contained HTML page of a results file"),
+    "sweep": ("cli.flexsim_sweep", "run a model over a grid of parameter values (--set KEY=V1,V2,...)"),
 }
 
 
