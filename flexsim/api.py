@@ -365,6 +365,10 @@ class Model:
 
         system = build_system(spec)
         writer = make_writer()
+        if hasattr(writer, "set_settings"):  # a file keeps the settings the run used
+            from flexsim.settings import run_settings_of
+
+            writer.set_settings(run_settings_of(settings))
         try:
             stats = simulate(system, settings, writer.append, progress=progress)
         except SimulationError as exc:

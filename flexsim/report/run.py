@@ -228,11 +228,28 @@ def _simulation_table(model_toml: str) -> Mapping[str, Any]:
         return {}
 
 
+def _run_settings(text) -> dict:
+    """The results' ``settings`` attribute (JSON, written by the results writer), or {}."""
+    import json
+
+    try:
+        value = json.loads(str(text)) if text else {}
+    except ValueError:
+        return {}
+    return value if isinstance(value, dict) else {}
+
+
 def summary_rows(res, machine: str) -> list[tuple[str, str]]:
     """(field, value) rows of the run summary."""
     st = res.stats
     sim = _simulation_table(res.model_toml)
     settings = ", ".join(f"{k} = {v}" for k, v in sim.items() if k != "integrator")
+    settings_label = "settings in the model file"
+    used = _run_settings(res.attrs.get("settings", ""))
+    if used:  # what the run used: the model file's with the command line's / API's changes
+        settings_label = "settings of the run"
+        settings = ", ".join(f"{k} = {v}" for k, v in used.items()
+                             if k != "integrator" and v not in (None, {}, ""))
     t = res.time
     rows = [
         ("model", res.attrs.get("model_path", "") or "(not recorded)"),
@@ -243,7 +260,7 @@ def summary_rows(res, machine: str) -> list[tuple[str, str]]:
          else (f"{t[-1]:.6g} s (last sample)" if len(t) else "n/a")),
         ("samples", f"{len(t)}" + (f" (t = {t[0]:g} .. {t[-1]:g} s)" if len(t) else "")),
         ("integrator", st.integrator or str(sim.get("integrator", "")) or "n/a"),
-        ("settings in the model file", settings or "n/a"),
+        (settings_label, settings or "n/a"),
         ("steps", _fmt(st.steps)), ("rejected steps", _fmt(st.rejected_steps)),
         ("Newton iterations", _fmt(st.newton_iterations)),
         ("Jacobian evaluations", _fmt(st.jacobian_evaluations)),
@@ -354,7 +371,7 @@ def write_report(
         Plotly is missing, or ``scale`` is not a positive number.
     """
     from flexsim.results import read_results, results_file_problem
-    from flexsim.studies.output import machine_info
+    from flexsim.machine import machine_info
 
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0.0):
         raise FlexsimError(f"deformation scale must be a positive finite number, got {scale!r}")

@@ -15,6 +15,7 @@ import numpy as np
 
 from flexsim import __version__
 from flexsim.errors import ResultsError
+from flexsim.machine import machine_info
 from .layout import FORMAT_VERSION, FLUSH_SECONDS, STATS_FIELDS, INT_STATS, STR_STATS, BODY_UNITS
 from .output import OutputLock, check_results_output, held_interrupts
 
@@ -105,6 +106,7 @@ class ResultsWriter:
                 root["format_version"] = FORMAT_VERSION
                 root["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
                 root["flexsim_version"] = __version__
+                root["machine"] = machine_info()
                 self._file.create_group("stats").attrs["status"] = "running"
                 self._file.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8", chunks=(1024,))
                 self._file["time"].attrs["unit"] = "s"
@@ -265,6 +267,16 @@ class ResultsWriter:
             attrs = dict(ds.attrs)
             del self._file[key]
             self._file.create_dataset(key, shape=(new,) + ds.shape[1:], dtype="f8").attrs.update(attrs)
+
+    def set_settings(self, settings: Any) -> None:
+        """Record the run's effective settings (:class:`flexsim.settings.RunSettings`, the
+        model file's with the command line's or the API's changes) as the root attribute
+        ``settings``: a JSON object of its fields (SI units: t_end, step, output_step,
+        max_cpu_time in s; tolerance and atol as given)."""
+        import json
+
+        values = {f.name: getattr(settings, f.name) for f in dataclasses.fields(settings)}
+        self._file.attrs["settings"] = json.dumps(values, default=str, sort_keys=True)
 
     def close(self, stats: Any = None, *, status: str | None = None, message: str | None = None) -> Path:
         """Write the rest, the run statistics, and rename :attr:`part` to the final name.

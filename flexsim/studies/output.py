@@ -19,20 +19,12 @@ import io
 import json
 import math
 import os
-import platform
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 
-
-def machine_info() -> str:
-    """One line naming the machine: CPU model, core count, OS and Python."""
-    from batch_tasks import cpu_model
-
-    cpu = cpu_model()
-    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return f"{cpu}, {n} cores, {platform.system()} {platform.machine()}, Python {platform.python_version()}"
+from flexsim.machine import machine_info  # noqa: F401  (re-exported: the studies name the machine of their figures)
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:

@@ -133,3 +133,20 @@ def test_rigid_pendulum_period_end_to_end(tmp_path):
     # the recorded bob position is the pendulum's: x = L sin(theta)
     np.testing.assert_allclose(res.signal("bodies.bob.position.x"), 0.5 * np.sin(angle), atol=1e-6)
     assert res.stats.steps > 0 and res.stats.newton_iterations > 0
+
+
+def test_results_record_the_settings_the_run_used_and_the_machine(fake, tmp_path):
+    """The results file keeps the effective settings (the model file's with the run's
+    changes) and the machine, so a report or a later reader need not guess them."""
+    import json
+
+    from flexsim.report.run import summary_rows
+
+    model = flexsim.load(pendulum_model(tmp_path, t_end=0.1))
+    result = model.run(t_end=0.05, tolerance=1e-8, plot=False)
+    res = flexsim.read_results(result.results_path)
+    used = json.loads(res.attrs["settings"])
+    assert used["t_end"] == 0.05 and used["tolerance"] == 1e-8 and used["integrator"] == "gen-alpha"
+    assert "cores" in res.attrs["machine"] and "Python" in res.attrs["machine"]
+    rows = dict(summary_rows(res, res.attrs["machine"]))
+    assert "t_end = 0.05" in rows["settings of the run"] and "tolerance = 1e-08" in rows["settings of the run"]
