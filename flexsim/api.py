@@ -370,7 +370,18 @@ class Model:
 
             writer.set_settings(run_settings_of(settings))
         try:
-            stats = simulate(system, settings, writer.append, progress=progress)
+            try:
+                stats = simulate(system, settings, writer.append, progress=progress)
+            except (SimulationError, KeyboardInterrupt):
+                raise
+            except Exception as exc:
+                # A signal handler's StopSignal raised while numba's C code was running (e.g.
+                # unpickling a kernel's result) comes out wrapped in a SystemError: it is
+                # still the interrupt, and ends the run as one.
+                interrupt = _interrupt_in_chain(exc)
+                if interrupt is None:
+                    raise
+                raise interrupt from None
         except SimulationError as exc:
             t = exc.time if exc.time is not None else writer.t_last
             message = str(exc)
@@ -406,6 +417,18 @@ class Model:
             plot_path = (plotter or plot_signals)(out)
         return RunResult(stats.status, stats.message, float(stats.t_reached), stats, out, plot_path,
                          memory=_memory(writer), samples=writer.samples)
+
+
+def _interrupt_in_chain(exc: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt (a StopSignal of SIGINT/SIGTERM) among the causes and contexts
+    of ``exc``, or None."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 def _memory(writer):

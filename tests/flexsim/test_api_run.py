@@ -150,3 +150,50 @@ def test_results_record_the_settings_the_run_used_and_the_machine(fake, tmp_path
     assert "cores" in res.attrs["machine"] and "Python" in res.attrs["machine"]
     rows = dict(summary_rows(res, res.attrs["machine"]))
     assert "t_end = 0.05" in rows["settings of the run"] and "tolerance = 1e-08" in rows["settings of the run"]
+
+
+def test_a_signal_wrapped_by_compiled_code_still_ends_the_run_as_interrupted(fake, tmp_path, monkeypatch):
+    """SIGTERM's StopSignal raised while numba's C code runs (unpickling a kernel's result)
+    comes out as a SystemError caused by it: the run must end as interrupted with its
+    samples kept, as for the bare StopSignal (was: a traceback, status 'failed')."""
+    import signal as signal_module
+
+    from flexsim.api import RunInterrupted, StopSignal
+
+    inner = fake.simulate
+
+    def wrapped(system, settings, on_output, progress=None):
+        def on_out(t, rec):
+            on_output(t, rec)
+            if t >= 0.02:
+                try:
+                    raise StopSignal(signal_module.SIGTERM)
+                except StopSignal as stop:
+                    raise SystemError("<function _numba_unpickle> returned a result with an "
+                                      "exception set") from stop
+        return inner(system, settings, on_out, progress)
+
+    monkeypatch.setattr(fake, "simulate", wrapped)
+    import sys
+
+    monkeypatch.setattr(sys.modules["flexsim.simulate"], "simulate", wrapped)
+    model = flexsim.load(pendulum_model(tmp_path, t_end=0.1))
+    with pytest.raises(RunInterrupted) as info:
+        model.run(plot=False)
+    result = info.value.result
+    assert result.status == "interrupted" and "SIGTERM" in result.message and result.samples >= 2
+    res = flexsim.read_results(result.results_path)
+    assert res.stats.status == "interrupted" and res.time[-1] == pytest.approx(result.t_reached)
+
+
+def test_interrupt_in_chain():
+    from flexsim.api import _interrupt_in_chain
+
+    try:
+        try:
+            raise KeyboardInterrupt("stop")
+        except KeyboardInterrupt as k:
+            raise SystemError("wrapped") from k
+    except SystemError as exc:
+        assert isinstance(_interrupt_in_chain(exc), KeyboardInterrupt)
+    assert _interrupt_in_chain(ValueError("plain")) is None
