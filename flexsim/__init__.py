@@ -15,13 +15,10 @@ __version__ = "0.1.0"
 
 __all__ = ["load", "loads", "read_results", "Model", "RunResult", "__version__"]
 
+from flexsim._lazy import lazy_getattr
+
 _LAZY = {"load": "flexsim.api", "loads": "flexsim.api", "Model": "flexsim.api", "RunResult": "flexsim.api",
          "read_results": "flexsim.results"}
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'flexsim' has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY)

@@ -15,6 +15,8 @@ __all__ = [
     "resampled_times", "surface_displacement",
 ]
 
+from flexsim._lazy import lazy_getattr
+
 _LAZY = {"modal_displacement": ".exact", "surface_displacement": ".exact",
          "KelvinletInterpolator": ".kelvinlet", "kelvinlet_interpolator": ".kelvinlet",
          "kelvinlet_kernel": ".kelvinlet", "BodyGeometry": ".scene", "BodyMotion": ".scene",
@@ -22,11 +24,4 @@ _LAZY = {"modal_displacement": ".exact", "surface_displacement": ".exact",
          "resampled_times": ".scene"}
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY)

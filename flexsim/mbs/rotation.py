@@ -95,3 +95,14 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a.tolist()
     b0, b1, b2 = b.tolist()
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def quaternion_rates(p: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Rates ``1/2 p * (0, w)`` of unit quaternions ``p`` (nb, 4), scalar first, for the
+    angular velocities ``w`` (nb, 3) [rad/s] in body axes; shape (nb, 4) [1/s]."""
+    pw, px, py, pz = p[:, 0], p[:, 1], p[:, 2], p[:, 3]
+    wx, wy, wz = w[:, 0], w[:, 1], w[:, 2]
+    return 0.5 * np.stack([-px * wx - py * wy - pz * wz,
+                           pw * wx + py * wz - pz * wy,
+                           pw * wy + pz * wx - px * wz,
+                           pw * wz + px * wy - py * wx], axis=1)

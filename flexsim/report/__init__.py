@@ -9,14 +9,9 @@ heavy; plotly is imported by the functions that write a page.
 
 __all__ = ["ReportResult", "write_report", "default_report_path"]
 
+from flexsim._lazy import lazy_getattr
+
 _LAZY = {"ReportResult": ".run", "write_report": ".run", "default_report_path": ".run"}
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY)

@@ -49,6 +49,7 @@ import numpy as np
 
 from flexsim.errors import FlexsimError, SimulationError
 
+from ..mbs.rotation import quaternion_rates
 from .base import Integrator, register
 from .index1 import Index1Problem
 
@@ -63,13 +64,7 @@ _ROOT_RETURN = 2
 def _rates(p: np.ndarray, v: np.ndarray, lay) -> np.ndarray:
     """Coordinate rates ``N(p) v`` of a velocity-space vector ``v`` (nv,) at the quaternions
     ``p`` (nb, 4): ``[v_x, 1/2 p * (0, w), v_q]``."""
-    w = v[lay.ix_th].reshape(p.shape[0], 3)
-    pw, px, py, pz = p[:, 0], p[:, 1], p[:, 2], p[:, 3]
-    wx, wy, wz = w[:, 0], w[:, 1], w[:, 2]
-    pd = 0.5 * np.stack([-px * wx - py * wy - pz * wz,
-                         pw * wx + py * wz - pz * wy,
-                         pw * wy + pz * wx - px * wz,
-                         pw * wz + px * wy - py * wx], axis=1)
+    pd = quaternion_rates(p, v[lay.ix_th].reshape(p.shape[0], 3))
     return np.concatenate([v[lay.ix_x], pd.ravel(), v[lay.ix_q]])
 
 

@@ -50,6 +50,7 @@ from flexsim.errors import SimulationError
 from .base import Integrator, accelerations_fixed_point, register
 from ..control.states import JUMP_TOL, held_input_jump
 from ..mbs.kinematics import Config
+from ..mbs.rotation import quaternion_rates
 
 log = logging.getLogger(__name__)
 
@@ -215,13 +216,7 @@ class Index1Problem:
         ud, _ = self.accelerations(t, c, u)
         lay = self.s.layout
         p = y[self.i_p].reshape(self.nb, 4)
-        w = u[lay.ix_th].reshape(self.nb, 3)
-        pw, px, py, pz = p[:, 0], p[:, 1], p[:, 2], p[:, 3]
-        wx, wy, wz = w[:, 0], w[:, 1], w[:, 2]
-        pd = 0.5 * np.stack([-px * wx - py * wy - pz * wz,
-                             pw * wx + py * wz - pz * wy,
-                             pw * wy + pz * wx - px * wz,
-                             pw * wz + px * wy - py * wx], axis=1)
+        pd = quaternion_rates(p, u[lay.ix_th].reshape(self.nb, 3))
         zd = self.zs.rates(self.s.evaluate(t, c, u)) if self.zs.n else self.zs.z
         return np.concatenate([u[lay.ix_x], pd.ravel(), u[lay.ix_q], ud, zd])
 

@@ -13,6 +13,8 @@ Submodules are imported on use (matplotlib only when a chart is drawn).
 
 from __future__ import annotations
 
+from flexsim._lazy import lazy_getattr
+
 _LAZY = {
     "RunSettings": "runs", "RunOutcome": "runs", "Method": "runs", "parse_method": "runs",
     "simulator_runner": "runs",
@@ -27,10 +29,5 @@ _LAZY = {
 __all__ = sorted(_LAZY)
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        import importlib
-
-        module = _LAZY[name]  # a submodule, or a whole dotted name (the band rule lives below)
-        return getattr(importlib.import_module(module if "." in module else f"flexsim.studies.{module}"), name)
-    raise AttributeError(f"module 'flexsim.studies' has no attribute {name!r}")
+# a submodule, or a whole dotted name (the band rule lives below)
+__getattr__ = lazy_getattr(__name__, _LAZY)
