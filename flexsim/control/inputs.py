@@ -7,8 +7,10 @@ force element sees the signal of the very state the integrator is iterating on (
 Newton iterate, every Runge-Kutta stage, every finite-difference perturbation of the
 Jacobian). Readable: body position / velocity / angular velocity (world axes), modal
 coordinates and rates, SID-node displacements, joint coordinates and rates, joint
-reactions (from the current multipliers). Force-element values are not readable as inputs
-(their order of evaluation would matter); the loader refuses them.
+reactions (from the current multipliers), and the values of other force elements
+(``forces.NAME.value``: the element's law evaluated at the same state, its generalized
+forces kept out of the system's; the loader refuses an element that reads itself or a
+cycle of elements reading each other).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 
 #: dataset kinds readable as inputs (the third part of the results path)
 READABLE = {"bodies": ("position", "velocity", "angular_velocity", "q", "qd"),
-            "joints": ("position", "velocity", "reaction")}
+            "joints": ("position", "velocity", "reaction"), "forces": ("value",)}
 #: the rate of a readable position-like dataset (for a PID's derivative on the measurement)
 RATE_OF = {"position": "velocity", "q": "qd"}
 
@@ -56,8 +58,10 @@ class InputReader:
 
     @property
     def uses_lambda(self) -> bool:
-        """Whether a joint reaction (the multipliers) is read."""
-        return any(s.source.endswith("/reaction") for s in self.signals)
+        """Whether the multipliers are read: a joint reaction, or the value of a force
+        element that reads them (friction; known once resolved)."""
+        return any(s.source.endswith("/reaction") for s in self.signals) or any(
+            kind == "f" and getattr(ref, "uses_lambda", False) for kind, ref, _, _ in (self._plan or ()))
 
     def resolve(self, system) -> None:
         """Index bookkeeping against a finalized layout (called from the element's resolve)."""
@@ -67,6 +71,9 @@ class InputReader:
             w = np.asarray(s.weights, dtype=float).ravel()
             if kind == "bodies":
                 plan.append(("b", system.body_index[name], qty, w))
+            elif kind == "forces":
+                element = next(f for f in system.forces if f.name == name)
+                plan.append(("f", element, qty, w))
             else:
                 j = system.joint(name)
                 first = qty in ("position", "velocity") and j.ndof == 1 and w.size == 1
@@ -82,8 +89,23 @@ class InputReader:
                 x, xd = ev.joint_coordinate(ref.name)
                 out[i] = (x if qty == "position" else xd) * w[0]
                 continue
+            if kind == "f":
+                out[i] = float(np.ravel(element_value(ev, ref)) @ w)
+                continue
             out[i] = float(np.ravel(_dataset(ev, lay, kind, ref, qty)) @ w)
         return out
+
+
+def element_value(ev, element) -> np.ndarray:
+    """The value array of force element ``element`` at the state of ``ev``, with its
+    generalized forces (and node loads) added to a scratch copy, not to ``ev``: the
+    element still acts once, through the system's own evaluation of it."""
+    import copy
+
+    scratch = copy.copy(ev)  # shares the state and its kinematic caches
+    scratch.f = None
+    scratch.node_loads = None
+    return element.apply(scratch)
 
 
 def _dataset(ev, lay, kind, ref, qty):

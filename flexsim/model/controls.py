@@ -2,8 +2,9 @@
 the ``input`` time function and the ``[fmu]`` table (docs/control.md, docs/fmu.md).
 
 Input signals are resolved once the whole model is known (:func:`resolve_inputs`), after
-``modes = "auto"`` fixed the modal bodies: the same grammar as ``[outputs].signals``, less
-the force-element values (:mod:`flexsim.control.inputs`).
+``modes = "auto"`` fixed the modal bodies: the same grammar as ``[outputs].signals``
+(:mod:`flexsim.control.inputs`); an element may not read its own value, nor elements each
+other's in a cycle.
 """
 
 from __future__ import annotations
@@ -71,9 +72,8 @@ def parse_python_force(sec: Section, name: str, bodies, world, joints, joint_ref
 
 
 def _input_signal(sec: Section, key: str, text: str, element: str, bodies, joints, forces):
-    if text.startswith("forces."):
-        raise sec.error(f"force element {element!r} reads {text!r}: force-element values cannot "
-                        "be inputs (read the joint or body signals they are made of)", key)
+    if text.startswith("forces.") and text.split(".")[1:2] == [element]:
+        raise sec.error(f"force element {element!r} reads its own value {text!r}", key)
     try:
         return parse_signal(text, bodies, joints, forces)
     except _Bad as exc:
@@ -101,7 +101,36 @@ def resolve_inputs(root: Section, forces: dict, bodies, joints) -> dict:
             sigs = tuple(_input_signal(sec, f"inputs[{k}]", text, name, bodies, joints, forces)
                          for k, text in enumerate(f.inputs))
             out[name] = replace(f, input_signals=sigs)
+    _check_no_input_cycle(root, out)
     return out
+
+
+def _check_no_input_cycle(root: Section, forces: dict) -> None:
+    """Refuse force elements that read each other's values in a cycle (their values would
+    have no order of evaluation), naming the cycle."""
+    def reads(name):
+        f = forces[name]
+        sigs = ((f.measured_signal,) if getattr(f, "measured_signal", None) is not None else ()) + \
+            tuple(getattr(f, "input_signals", ()) or ())
+        return [s.source.split("/")[1] for s in sigs if s.source.startswith("forces/")]
+
+    state: dict[str, int] = {}  # 1 on the path, 2 done
+
+    def visit(name, path):
+        state[name] = 1
+        for other in reads(name):
+            if state.get(other) == 1:
+                cycle = path[path.index(other):] + [other]
+                raise root.table("forces").table(cycle[0]).error(
+                    "force elements read each other's values in a cycle: " + " -> ".join(cycle)
+                    + " (each value would need the other first)", "inputs")
+            if state.get(other) is None:
+                visit(other, path + [other])
+        state[name] = 2
+
+    for name in forces:
+        if state.get(name) is None:
+            visit(name, [name])
 
 
 def parse_fmu(sec: Section | None, bodies, joints, forces, input_names) -> FMUSpec | None:
