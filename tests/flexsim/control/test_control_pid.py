@@ -80,9 +80,10 @@ def test_unknown_measured_signal(tmp_path):
         flexsim.load(path)
 
 
-def test_force_values_are_not_inputs(tmp_path):
+def test_a_pid_measuring_its_own_force_is_refused(tmp_path):
+    """Other elements' values are inputs (test_control_force_inputs.py); its own is not."""
     path = arm_model(tmp_path, PID.format(extra='measured = "forces.ctrl.force"\n'))
-    with pytest.raises(ModelFileError, match=r"force-element values cannot be inputs"):
+    with pytest.raises(ModelFileError, match=r"force element 'ctrl' reads its own value 'forces.ctrl.force'"):
         flexsim.load(path)
 
 
