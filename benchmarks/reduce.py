@@ -10,6 +10,20 @@ size, and writes a Markdown table, a CSV and a PNG chart:
 ``--solvers 10e3 67e3`` instead times the sparse direct backends on each bar's K_ii
 (factorization and block solves, best of 3) and prints a Markdown table.
 
+``--vs-ccx`` runs issue 16's row instead: ``fembs reduce`` of the 67k-DOF bar (12 modes,
+``--frame root``, ``--format sid_fem``, validation on) and CalculiX's 12-mode frequency
+analysis (``*FREQUENCY``, the root face clamped, mode shapes written) of the same mesh, each
+as its own process, back to back ``--repeat`` times (alternating which goes first), and
+prints the median ratios fembs / CalculiX of wall time and of CPU time with the machine:
+
+    .venv/bin/python benchmarks/reduce.py --vs-ccx [--dofs 67e3] [--repeat 5] [--ccx-threads 2]
+
+CalculiX (``ccx``, e.g. Debian's ``calculix-ccx``) runs with ``OMP_NUM_THREADS`` =
+``--ccx-threads``; fembs with its defaults. Both models are the same: the gmsh tet10 mesh,
+steel, and the root face held (fembs: the rbe2 master of ``root`` clamped, which holds
+every node of the face; CalculiX: ``*BOUNDARY`` on those nodes), so the two frequency lists
+must agree, and the difference is printed.
+
 Each stage's peak resident memory is sampled every 10 ms by a thread reading
 /proc/self/status (Linux).
 """
@@ -122,18 +136,28 @@ def run_one(dofs: float, workdir: Path, frm: bool = True) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--dofs", type=float, nargs="+", default=[10e3, 30e3, 67e3, 150e3])
+    p.add_argument("--dofs", type=float, nargs="+", help="sizes (default 10e3 30e3 67e3 150e3; --vs-ccx: 67e3)")
     p.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs"))
-    p.add_argument("--repeat", type=int, default=2,
-                   help="runs per size up to 100k DOFs; the fastest is kept (the machine may be shared)")
+    p.add_argument("--repeat", type=int,
+                   help="runs per size up to 100k DOFs; the fastest is kept (the machine may be shared); "
+                        "default 2 (--vs-ccx: 3 pairs, the median is printed)")
     p.add_argument("--solver", choices=["auto", "pardiso", "superlu", "superlu-colamd"], default="auto",
                    help="sparse direct backend (sets FEMBS_SOLVER for the runs)")
     p.add_argument("--no-frm", action="store_true", help="skip the FRM and geometric-stiffness stages")
     p.add_argument("--solvers", type=float, nargs="+", metavar="DOFS",
                    help="time the solver backends on these bars' K_ii instead")
     p.add_argument("--name", default="fembs-reduce-benchmark", help="stem of the .md/.csv/.png files")
+    p.add_argument("--vs-ccx", action="store_true",
+                   help="issue 16's row: fembs reduce against CalculiX's frequency analysis of the same mesh")
+    p.add_argument("--ccx", default="ccx", help="CalculiX executable (with --vs-ccx)")
+    p.add_argument("--ccx-threads", type=int, default=os.cpu_count() or 1,
+                   help="OMP_NUM_THREADS for CalculiX (default: the machine's cores)")
+    p.add_argument("--modes", type=int, default=12, help="modes of both runs (with --vs-ccx)")
     p.add_argument("--one", type=float, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    if args.vs_ccx:
+        return vs_ccx((args.dofs or [67e3])[0], args.repeat or 3, args.ccx, args.ccx_threads, args.modes)
+    args.dofs, args.repeat = args.dofs or [10e3, 30e3, 67e3, 150e3], args.repeat or 2
     if args.one:
         with tempfile.TemporaryDirectory() as d:
             print(json.dumps(run_one(args.one, Path(d), frm=not args.no_frm)))
@@ -170,6 +194,126 @@ def main(argv=None) -> int:
                f"{os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES') / 2**30:.0f} GB, "
                f"Python {platform.python_version()}, load average at start {os.getloadavg()[0]:.1f}")
     _write(rows, outdir, machine + f", solver {args.solver}", args.name)
+    return 0
+
+
+def machine_line() -> str:
+    """CPU model, cores, OS, Python (``flexsim.machine``), memory and the current load average."""
+    from flexsim.machine import machine_info
+
+    return (f"{machine_info()}, {os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES') / 2**30:.0f} GB, "
+            f"load average {os.getloadavg()[0]:.2f}")
+
+
+def write_ccx_deck(mesh, path: Path, held: str, modes: int, E: float = 210e9, nu: float = 0.3,
+                   rho: float = 7850.0) -> Path:
+    """CalculiX deck of a tet10 ``SolidMesh``: C3D10, one material, ``held``'s nodes fixed,
+    a ``modes``-mode ``*FREQUENCY`` step writing the mode shapes (``*NODE FILE U``).
+
+    meshio/VTK's tet10 node order is Abaqus' C3D10 order (mid-edge nodes 12 23 31 14 24 34).
+    Coordinates with 13 significant digits: CalculiX reads at most 20 characters a field.
+    """
+    import numpy as np
+
+    if mesh.order != 2:
+        raise ValueError(f"{mesh.source}: the comparison needs a tet10 mesh")
+    with open(path, "w") as f:
+        f.write("*NODE, NSET=NALL\n")
+        np.savetxt(f, np.column_stack([np.arange(1, mesh.n_nodes + 1), mesh.points]), fmt="%d,%.12e,%.12e,%.12e")
+        f.write("*ELEMENT, TYPE=C3D10, ELSET=EALL\n")
+        np.savetxt(f, np.column_stack([np.arange(1, len(mesh.tets) + 1), mesh.tets + 1]), fmt="%d", delimiter=",")
+        f.write("*NSET, NSET=HELD\n")
+        ids = mesh.interfaces[held] + 1
+        f.writelines(",".join(map(str, ids[i:i + 16])) + "\n" for i in range(0, len(ids), 16))
+        f.write(f"*BOUNDARY\nHELD,1,3\n*MATERIAL, NAME=STEEL\n*ELASTIC\n{E:.6e},{nu}\n*DENSITY\n{rho}\n"
+                f"*SOLID SECTION, ELSET=EALL, MATERIAL=STEEL\n*STEP\n*FREQUENCY\n{modes}\n*NODE FILE\nU\n"
+                "*END STEP\n")
+    return path
+
+
+def ccx_frequencies(dat: Path) -> list[float]:
+    """Eigenfrequencies [Hz] from a CalculiX ``.dat`` (the EIGENVALUE OUTPUT table)."""
+    out, inside = [], False
+    for line in dat.read_text().splitlines():
+        if "E I G E N V A L U E   O U T P U T" in line:
+            inside = True
+            continue
+        parts = line.split()
+        if inside and len(parts) == 5 and parts[0].isdigit():
+            out.append(float(parts[3]))
+        elif inside and out and not parts:
+            break
+    return out
+
+
+def _timed(cmd, cwd: Path, env: dict) -> tuple[float, float]:
+    """Wall and CPU seconds (user + system, the child and its threads) of one process."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t = time.perf_counter()
+    out = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if out.returncode != 0:
+        raise RuntimeError(f"{cmd[0]} failed ({out.returncode}):\n{out.stdout[-2000:]}\n{out.stderr[-2000:]}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def vs_ccx(dofs: float, repeat: int, ccx: str, threads: int, modes: int) -> int:
+    """Issue 16's row: ``fembs reduce`` against CalculiX's frequency analysis, same mesh."""
+    import shutil
+    import statistics
+
+    import numpy as np
+
+    from fembs_py.mesh.examples import bar
+    from fembs_py.mesh.read import read_mesh
+    from fembs_py.sid.io import read_sid
+
+    exe = shutil.which(ccx)
+    if exe is None:
+        print(f"CalculiX {ccx!r} not found (Debian: apt-get install calculix-ccx; or --ccx PATH)", file=sys.stderr)
+        return 2
+    fembs = [sys.executable, "-c", "import sys; from cli.fembs import main; sys.exit(main())"]
+    size = SIZE_REF * (DOF_REF / dofs) ** (1 / SIZE_EXPONENT)
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(d)
+        msh = bar(work / "bar.msh", size=size)
+        mesh = read_mesh(msh)
+        write_ccx_deck(mesh, work / "bar_ccx.inp", "root", modes)
+        reduce_cmd = fembs + ["reduce", str(msh), "--modes", str(modes), "--frame", "root",
+                              "--format", "sid_fem", "-o", str(work / "bar.SID_FEM")]
+        env_f = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+        env_c = dict(os.environ, OMP_NUM_THREADS=str(threads))
+        ccx_cmd = [exe, "-i", "bar_ccx"]
+        _timed(reduce_cmd, work, env_f)  # warm-up: numba's cache, the page cache (not timed)
+        print(f"machine: {machine_line()}", flush=True)
+        print(f"mesh: {mesh.n_nodes * 3} DOFs, {len(mesh.tets)} tet10; {modes} modes, root held; "
+              f"CalculiX {exe} with OMP_NUM_THREADS={threads}; fembs: {' '.join(reduce_cmd[3:])}", flush=True)
+        rows = []
+        for k in range(repeat):
+            order = [("fembs", reduce_cmd, env_f), ("ccx", ccx_cmd, env_c)]
+            res = {name: _timed(cmd, work, env) for name, cmd, env in (order if k % 2 == 0 else order[::-1])}
+            rows.append(res)
+            print(f"run {k + 1}: fembs {res['fembs'][0]:6.2f} s wall {res['fembs'][1]:6.2f} CPU-s | ccx "
+                  f"{res['ccx'][0]:6.2f} s wall {res['ccx'][1]:6.2f} CPU-s | ratio wall "
+                  f"{res['fembs'][0] / res['ccx'][0]:.3f} CPU {res['fembs'][1] / res['ccx'][1]:.3f} | "
+                  f"load {os.getloadavg()[0]:.1f}", flush=True)
+        f_ccx = np.array(ccx_frequencies(work / "bar_ccx.dat"))
+        f_fembs = read_sid(work / "bar.SID_FEM").eigenfrequencies()[:len(f_ccx)]
+    med = {key: {n: statistics.median(r[n][i] for r in rows) for n in ("fembs", "ccx")}
+           for i, key in enumerate(("wall", "cpu"))}
+    ratio_wall = statistics.median(r["fembs"][0] / r["ccx"][0] for r in rows)
+    ratio_cpu = statistics.median(r["fembs"][1] / r["ccx"][1] for r in rows)
+    print(f"median of {repeat}: fembs {med['wall']['fembs']:.2f} s wall / {med['cpu']['fembs']:.2f} CPU-s, "
+          f"CalculiX {med['wall']['ccx']:.2f} s wall / {med['cpu']['ccx']:.2f} CPU-s")
+    print(f"ratio fembs / CalculiX (median of the per-run ratios): wall {ratio_wall:.3f}, CPU {ratio_cpu:.3f}")
+    if len(f_ccx) == len(f_fembs) and len(f_ccx):
+        print(f"frequencies: max |f_fembs / f_ccx - 1| = {np.max(np.abs(f_fembs / f_ccx - 1)):.1e} over "
+              f"{len(f_ccx)} modes ({f_ccx[0]:.4f} .. {f_ccx[-1]:.2f} Hz)")
+    print(f"machine at the end: {machine_line()}")
     return 0
 
 
