@@ -17,6 +17,7 @@ from ..mesh.read import read_mesh
 from ..sid.model import SID
 from .reduce import Reduction, ReductionOptions, reduce_model
 from .sid_build import build_sid
+from .solver import dense_blas_threads
 from .validate import ValidationReport, validate_reduction
 
 if TYPE_CHECKING:
@@ -40,6 +41,7 @@ class ReduceResult:
     frm: "FRMResult | None" = None
 
 
+@dense_blas_threads()
 def run_reduce(mesh_path: str | Path, *, material: str | None = None, order: int | None = None,
                options: ReductionOptions = ReductionOptions(), damping: float = 0.0,
                output_nodes: int = 0, validate: bool = True, surface: bool = True,

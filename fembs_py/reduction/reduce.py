@@ -22,6 +22,7 @@ from ..errors import ReductionError
 from ..fe.model import FEModel, expand_mass
 from .coupling import Coupling, build_coupling
 from .craig_bampton import CBBasis, craig_bampton, rigid_floor, second_step, truncated
+from .solver import dense_blas_threads
 
 log = logging.getLogger(__name__)
 
@@ -203,6 +204,7 @@ def rigid_modes_bar(coupling: Coupling, points: np.ndarray, origin: np.ndarray) 
     return np.vstack([Rf[coupling.independent], Rf[coupling.n_solid:]])
 
 
+@dense_blas_threads()
 def reduce_model(fe: FEModel, options: ReductionOptions = ReductionOptions(),
                  progress: Callable[[str], None] | None = None) -> Reduction:
     """Couplings, Craig-Bampton and the second step on an assembled FE model.

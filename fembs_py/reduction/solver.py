@@ -22,6 +22,7 @@ a free body) in its symmetric indefinite mode.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 from dataclasses import dataclass
@@ -51,6 +52,28 @@ RESIDUAL_TOL = 1e-3
 COND_LIMIT = 1e15
 #: Above this condition estimate a warning says that solutions lose digits (~eps * cond).
 COND_WARN = 1e14
+
+
+#: Threads of OpenBLAS (numpy's dense products) inside a reduction. Its dense work is
+#: tall and skinny (n x 12..60 blocks: Gram-Schmidt, Rayleigh-Ritz, residuals), bound by
+#: memory bandwidth, and alternates with PARDISO's solves on MKL's OpenMP threads: with
+#: OpenBLAS's own pool as well, both libraries' waiting threads spin for the same cores.
+#: Measured on the 64k-DOF bar (issue 16's row, 2 shared cores): the Craig-Bampton stage
+#: 9.2 -> 3.8 CPU-s and the validation 4.2 -> 0.6 CPU-s with one OpenBLAS thread
+#: (docs/fembs-reduce.md, "Issue 16's row"). PARDISO keeps MKL's threads.
+DENSE_BLAS_THREADS = 1
+
+
+@contextlib.contextmanager
+def dense_blas_threads(n: int = DENSE_BLAS_THREADS):
+    """Limit OpenBLAS to ``n`` threads inside the block (also a decorator); MKL is left alone.
+
+    Without OpenBLAS (a numpy on another BLAS) this changes nothing.
+    """
+    from threadpoolctl import ThreadpoolController
+
+    with ThreadpoolController().select(internal_api="openblas").limit(limits=n):
+        yield
 
 
 @dataclass(frozen=True, eq=False)
@@ -226,4 +249,4 @@ def _pardiso(U: sp.csr_matrix, label: str, definite: bool) -> tuple[Callable[[np
     return fac.solve, fac.memory_mb
 
 
-__all__ = ["Factor", "factorize", "leading_upper", "choose_backend", "pardiso_available", "BACKENDS", "PARDISO_MIN_N"]
+__all__ = ["Factor", "factorize", "dense_blas_threads", "leading_upper", "choose_backend", "pardiso_available", "BACKENDS", "PARDISO_MIN_N"]

@@ -27,6 +27,7 @@ from .coupling import Coupling, build_coupling
 from .craig_bampton import CBBasis, craig_bampton
 from .full_solver import FullSolver
 from .reduce import Reduction, rigid_modes_bar
+from .solver import dense_blas_threads
 
 log = logging.getLogger(__name__)
 DIRECTIONS = ("fx", "fy", "fz", "mx", "my", "mz")
@@ -131,6 +132,7 @@ def _report(full: _Full, f_red: np.ndarray, U_red_b: np.ndarray, n: int, nb: int
                             vec_err)
 
 
+@dense_blas_threads()
 def validate_reduction(red: Reduction, n_freq: int | None = None) -> ValidationReport:
     """Compare the reduction with the full coupled FE model (no extra factorization).
 
@@ -157,6 +159,7 @@ def validate_reduction(red: Reduction, n_freq: int | None = None) -> ValidationR
     return _report(full, red.frequencies[:nf], U_red_b, n, nb)
 
 
+@dense_blas_threads()
 def compare_sid(fe: FEModel, sid: SID, *, frame: str = "free", coupling: str = "rbe2") -> ValidationReport:
     """Validate a SID file against the full FE model of its mesh.
 

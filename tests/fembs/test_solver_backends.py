@@ -174,3 +174,19 @@ def test_ill_conditioned_but_regular_is_accepted_and_a_mechanism_is_not(backend,
     assert np.linalg.norm(f.solve(A @ x) - x) / np.linalg.norm(x) < 0.15
     with pytest.raises(ReductionError, match="numerically singular|is singular"):
         factorize(_chain(1e-9), label="chain with a loose link", backend=backend)
+
+
+def test_dense_blas_threads_limits_openblas_and_restores():
+    """The reduction's dense products run on one OpenBLAS thread (solver.DENSE_BLAS_THREADS),
+    restored afterwards; a numpy on another BLAS has no OpenBLAS to limit."""
+    from threadpoolctl import threadpool_info
+
+    def openblas():
+        return [i["num_threads"] for i in threadpool_info() if i["internal_api"] == "openblas"]
+
+    before = openblas()
+    if not before:
+        pytest.skip("numpy/scipy use no OpenBLAS here")
+    with solver.dense_blas_threads():
+        assert openblas() == [solver.DENSE_BLAS_THREADS] * len(before)
+    assert openblas() == before
