@@ -156,3 +156,19 @@ def test_sid_options_out_of_range_are_errors(bar_fe):
     with pytest.raises(ReductionError, match="output nodes: -1 asked, expected 0"):
         build_sid(red, output_nodes=-1)
     assert build_sid(red, damping=[0.01, 0.02], output_nodes=3).De.m0.shape == (2, 2)
+
+
+@pytest.mark.parametrize("method", ["krylov", "modes"])
+def test_reduced_matrices_are_the_basis_projection(bar_fe, method):
+    """cb.K and cb.M reuse the products of the Krylov basis (K_ii Q, M Q) instead of forming
+    K V and M V again (issue 16): they must equal V^T K V and V^T M V of the basis formed
+    directly. 1e-12 of the largest entry: both are sums of the same products in another
+    order (roundoff ~1e-15 relative), while a missed block would be O(1) off."""
+    from fembs_py.reduction.craig_bampton import craig_bampton
+
+    cpl = build_coupling(bar_fe.mesh, "rbe2")
+    K, M = cpl.project(bar_fe.K), cpl.project(bar_fe.M)
+    cb = craig_bampton(K, M, cpl.n_boundary, 24, method=method)
+    for red, full in ((cb.K, K), (cb.M, M)):
+        ref = cb.V.T @ (full @ cb.V)
+        np.testing.assert_allclose(red, 0.5 * (ref + ref.T), rtol=0, atol=1e-12 * np.abs(ref).max())
