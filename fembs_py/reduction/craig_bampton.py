@@ -93,23 +93,24 @@ def craig_bampton(K: sp.csr_matrix, M: sp.csr_matrix, nb: int, n_fixed: int,
     else:
         fac = factorize(leading_upper(K, ni), label="interior stiffness K_ii (all masters clamped)", upper=True)
         psi = -fac.solve(Kib.toarray()) if nb else np.zeros((ni, 0))
-    # The reduced matrices V^T K V, V^T M V need K V and M V. Their constraint-mode columns
-    # are 2 x nb sparse products; the interior columns are the products the Krylov basis
-    # forms anyway (K_ii Q for its Ritz values, M Q kept beside Q), and their master rows
-    # K_bi Q, M_bi Q come from the few master rows of K and M: ~100 fewer n-row sparse
-    # products at 12 masters than forming K V and M V again (issue 16).
+    # The reduced matrices V^T K V, V^T M V need K V and M V. K V's interior columns are the
+    # product K_ii Q the Krylov basis forms anyway for its Ritz values, plus the few master
+    # rows K_bi Q: 48 fewer n-row products with K at 12 modes (issue 16). M V is formed
+    # directly: the M Q kept beside Q follows Q through Gram-Schmidt's updates, and where
+    # the Krylov space is exhausted (a small mesh) those updates cancel to roundoff, which
+    # normalization then magnifies: that M Q is no longer M times Q.
     Vb = np.zeros((n, nb))
     Vb[:ni], Vb[ni:] = psi, np.eye(nb)
     KVb, MVb = K @ Vb, M @ Vb
     k = min(max(n_fixed, 1), ni - 2)
     if method == "modes":
         f, phi = _fixed_modes(Kii, Mii, fac, k, f_fixed)
-        Mphi, Kphi = Mii @ phi, Kii @ phi
+        Kphi = Kii @ phi
     elif method == "krylov":
         # the inertia loads of the constraint modes, M_ii psi + M_ib: the interior rows of M Vb
         start = MVb[:ni] if nb else np.random.default_rng(0).standard_normal((ni, 6))
         prev = None if reuse is None or reuse.method != "krylov" else reuse.V[:ni, nb:]
-        f, phi, Mphi, Kphi = _krylov_basis(Kii, Mii, fac, k, start, prev, start.shape[1])
+        f, phi, Kphi = _krylov_basis(Kii, Mii, fac, k, start, prev, start.shape[1])
     else:
         raise ReductionError(f"unknown Craig-Bampton interior basis {method!r}; expected 'krylov' or 'modes'")
     m = nb + phi.shape[1]
@@ -117,7 +118,7 @@ def craig_bampton(K: sp.csr_matrix, M: sp.csr_matrix, nb: int, n_fixed: int,
     V[:, :nb], KV[:, :nb], MV[:, :nb] = Vb, KVb, MVb
     V[:ni, nb:] = phi
     KV[:ni, nb:], KV[ni:, nb:] = Kphi, K[ni:, :ni] @ phi
-    MV[:ni, nb:], MV[ni:, nb:] = Mphi, M[ni:, :ni] @ phi
+    MV[:, nb:] = M @ V[:, nb:]
     Kr = V.T @ KV
     Mr = V.T @ MV
     return CBBasis(V, 0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T), nb, f, fac, method,
@@ -155,13 +156,13 @@ def _fixed_modes(Kii, Mii, fac: Factor, k: int, f_fixed: float | None) -> tuple[
 
 def _krylov_basis(Kii, Mii, fac: Factor, k: int, start: np.ndarray,
                   prev: np.ndarray | None = None, block: int | None = None
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """k M-orthonormal vectors spanning the block Krylov space {A S, A^2 S, ...}, A = K^-1 M.
 
     The columns stay in Krylov order (block after block), so the first j columns span a
     smaller Krylov space: nested bases for the convergence check. ``prev`` (with its
     last ``block`` columns the last block) is extended instead of starting again.
-    Returns the Ritz frequencies [Hz] of the space, the basis Q, M Q and K Q (interior rows).
+    Returns the Ritz frequencies [Hz] of the space, the basis Q and K_ii Q.
     """
     # M Q is kept beside Q: the M-inner products of Gram-Schmidt are then dense
     # products (M Q)^T X, and M X follows X through every update (linear), so each
@@ -203,7 +204,7 @@ def _krylov_basis(Kii, Mii, fac: Factor, k: int, start: np.ndarray,
     KQ = Kii @ Qa
     Kq = Qa.T @ KQ
     w2 = sla.eigh(0.5 * (Kq + Kq.T), eigvals_only=True)
-    return np.sqrt(np.clip(w2, 0, None)) / (2 * np.pi), Qa, MQ.view, KQ
+    return np.sqrt(np.clip(w2, 0, None)) / (2 * np.pi), Qa, KQ
 
 
 class InteriorBlock:

@@ -158,17 +158,28 @@ def test_sid_options_out_of_range_are_errors(bar_fe):
     assert build_sid(red, damping=[0.01, 0.02], output_nodes=3).De.m0.shape == (2, 2)
 
 
-@pytest.mark.parametrize("method", ["krylov", "modes"])
-def test_reduced_matrices_are_the_basis_projection(bar_fe, method):
-    """cb.K and cb.M reuse the products of the Krylov basis (K_ii Q, M Q) instead of forming
-    K V and M V again (issue 16): they must equal V^T K V and V^T M V of the basis formed
-    directly. 1e-12 of the largest entry: both are sums of the same products in another
-    order (roundoff ~1e-15 relative), while a missed block would be O(1) off."""
+@pytest.mark.parametrize("case", ["bar-krylov", "bar-modes", "block-exhausted"])
+def test_reduced_matrices_are_the_basis_projection(bar_fe, case):
+    """cb.K reuses the Krylov basis' product K_ii Q instead of forming K V again (issue 16):
+    cb.K and cb.M must equal V^T K V and V^T M V of the basis formed directly, also on the
+    18-tet block of meshes/block_mm.inp, whose 30 interior DOFs the Krylov space exhausts
+    (there the M Q carried beside Q is roundoff, which once gave 20 % frequency errors).
+    1e-12 of the largest entry: the same products summed in another order (~1e-15
+    relative), while a wrong block is O(1) off."""
+    from pathlib import Path
+
+    from fembs_py.fe import build_fe_model
+    from fembs_py.mesh.read import read_mesh
     from fembs_py.reduction.craig_bampton import craig_bampton
 
-    cpl = build_coupling(bar_fe.mesh, "rbe2")
-    K, M = cpl.project(bar_fe.K), cpl.project(bar_fe.M)
-    cb = craig_bampton(K, M, cpl.n_boundary, 24, method=method)
+    if case == "block-exhausted":
+        fe = build_fe_model(read_mesh(Path(__file__).parents[2] / "meshes" / "block_mm.inp", "mm-t-s"))
+    else:
+        fe = bar_fe
+    cpl = build_coupling(fe.mesh, "rbe2")
+    K, M = cpl.project(fe.K), cpl.project(fe.M)
+    n_fixed = 30 if case == "block-exhausted" else 24
+    cb = craig_bampton(K, M, cpl.n_boundary, n_fixed, method="modes" if case == "bar-modes" else "krylov")
     for red, full in ((cb.K, K), (cb.M, M)):
         ref = cb.V.T @ (full @ cb.V)
         np.testing.assert_allclose(red, 0.5 * (ref + ref.T), rtol=0, atol=1e-12 * np.abs(ref).max())
