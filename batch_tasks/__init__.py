@@ -9,6 +9,6 @@ process, ``workers=N``: a ``LocalCluster`` of N single-threaded worker processes
 
 from __future__ import annotations
 
-from .executor import Parallel, TaskOutcome, TaskPool, cpu_model, machine_name, run_tasks
+from .executor import Parallel, TaskOutcome, TaskPool, cpu_model, machine_name, occupancy, run_tasks
 
-__all__ = ["Parallel", "TaskOutcome", "TaskPool", "cpu_model", "machine_name", "run_tasks"]
+__all__ = ["Parallel", "TaskOutcome", "TaskPool", "cpu_model", "machine_name", "occupancy", "run_tasks"]

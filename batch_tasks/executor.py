@@ -20,6 +20,7 @@ import os
 import platform
 import socket
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -118,6 +119,10 @@ class TaskOutcome:
         :func:`machine_name` of that worker's machine.
     worker
         ``"in-process"`` or the Dask worker's address.
+    started
+        Wall-clock time (:func:`time.time`, seconds since the epoch) at which the call began on
+        that worker: with ``wall_time`` it places the task on its worker's timeline (how busy
+        the workers were, :func:`occupancy`); NaN for a task Dask lost.
     """
 
     index: int
@@ -127,6 +132,7 @@ class TaskOutcome:
     wall_time: float
     machine: str
     worker: str
+    started: float = float("nan")
 
     @property
     def ok(self) -> bool:
@@ -144,13 +150,41 @@ def _worker_address() -> str:
 
 def call_task(func: Callable, errors: tuple, index: int, item: Any) -> TaskOutcome:
     """Run one task and time it where it runs (the function shipped to the workers)."""
-    cpu0, wall0 = time.process_time(), time.perf_counter()
+    cpu0, wall0, started = time.process_time(), time.perf_counter(), time.time()
     try:
         value, error = func(item), None
     except errors as exc:
         value, error = None, f"{type(exc).__name__}: {exc}"
     return TaskOutcome(index, value, error, time.process_time() - cpu0, time.perf_counter() - wall0,
-                       machine_name(), _worker_address())
+                       machine_name(), _worker_address(), started)
+
+
+def occupancy(outcomes: Sequence[TaskOutcome], slots: int) -> dict[str, float]:
+    """How well a batch used its workers, from the tasks' own clocks.
+
+    Parameters
+    ----------
+    outcomes
+        The batch's outcomes (lost tasks, with NaN times, are left out).
+    slots
+        Tasks that could run at once (workers x threads).
+
+    Returns
+    -------
+    dict
+        ``span`` [s]: first task's start to last task's end; ``busy``: sum of the tasks'
+        wall time over ``span x slots`` (1: no worker ever waited for work);
+        ``cpu_share``: sum of the tasks' CPU time over their wall time (below 1 when the
+        machine's cores are shared with other processes); ``cpu`` [s]: sum of the tasks' CPU.
+    """
+    got = [o for o in outcomes if o.started == o.started and o.wall_time == o.wall_time]
+    if not got:
+        return {"span": float("nan"), "busy": float("nan"), "cpu_share": float("nan"), "cpu": 0.0}
+    span = max(o.started + o.wall_time for o in got) - min(o.started for o in got)
+    wall = sum(o.wall_time for o in got)
+    cpu = sum(o.cpu_time for o in got)
+    return {"span": span, "busy": wall / (span * max(1, slots)) if span > 0 else float("nan"),
+            "cpu_share": cpu / wall if wall > 0 else float("nan"), "cpu": cpu}
 
 
 class _Bar:
@@ -209,15 +243,20 @@ class TaskPool:
         self._client = None
         self._cluster = None
         self._depth = 0
+        self._starting = threading.Lock()  # batches submitted from several threads start one cluster
+        self._nesting = threading.Lock()
 
     # -- cluster lifetime --------------------------------------------------------------
     def __enter__(self) -> "TaskPool":
-        self._depth += 1
+        with self._nesting:
+            self._depth += 1
         return self
 
     def __exit__(self, *exc) -> None:
-        self._depth -= 1
-        if self._depth == 0:
+        with self._nesting:
+            self._depth -= 1
+            last = self._depth == 0
+        if last:
             self.close()
 
     @property
@@ -225,8 +264,9 @@ class TaskPool:
         """The Dask client (started on first use); None when the tasks run in process."""
         if self.parallel.in_process:
             return None
-        if self._client is None:
-            self._client = self._start()
+        with self._starting:
+            if self._client is None:
+                self._client = self._start()
         return self._client
 
     def _start(self):

@@ -19,6 +19,8 @@ import hashlib
 import json
 import logging
 import os
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -51,11 +53,56 @@ class ObjectRun:
     settings: RunSettings
 
 
-def run_file(task: FileRun) -> RunOutcome:
-    """Load the model file and run it on the simulator (the task of a study run)."""
-    from flexsim.model import load_model
+#: Models loaded in this process (a worker keeps the few its tasks share): path -> (stamp, model).
+_MODELS: "OrderedDict[str, tuple[tuple, Any]]" = OrderedDict()
+_MODELS_LOCK = threading.Lock()
+#: How many loaded model files a process keeps (the scenes of a study map, a sweep's model).
+MODEL_CACHE_SIZE = 8
 
-    return simulator_runner(load_model(task.path), task.settings)
+
+def _stamp(path: Path) -> tuple:
+    st = path.stat()
+    return (st.st_size, st.st_mtime_ns)
+
+
+def cached_model(path: str | os.PathLike):
+    """``flexsim.load(path)``, loaded once per process while the file and its SID files are unchanged.
+
+    Every task of a study or a sweep on a worker loads the same model file; loading it
+    (its SID files above all: 0.6 s CPU for ``examples/engine``) is done by the first of
+    them and the others reuse the validated :class:`flexsim.Model` (its records are frozen,
+    a run builds its own system from them). A change of the model file (size, modification
+    time) or of any SID file it reads (:func:`~flexsim.studies.runs.model_hash`) loads it
+    again.
+
+    Raises
+    ------
+    ModelFileError
+        As :func:`flexsim.load`.
+    """
+    import flexsim
+
+    key = str(Path(path).absolute())
+    try:
+        stamp = _stamp(Path(key))
+    except OSError:
+        return flexsim.load(key)  # the loader names the missing file
+    with _MODELS_LOCK:
+        hit = _MODELS.get(key)
+        if hit is not None and hit[0][0] == stamp and model_hash(hit[1].spec) == hit[0][1]:
+            _MODELS.move_to_end(key)
+            return hit[1]
+    model = flexsim.load(key)
+    with _MODELS_LOCK:
+        _MODELS[key] = ((stamp, model_hash(model.spec)), model)
+        while len(_MODELS) > MODEL_CACHE_SIZE:
+            _MODELS.popitem(last=False)
+    return model
+
+
+def run_file(task: FileRun) -> RunOutcome:
+    """Run the model file on the simulator (the task of a study run; the file loaded once per worker)."""
+    return simulator_runner(cached_model(task.path).spec, task.settings)
 
 
 def run_object(task: ObjectRun) -> RunOutcome:
@@ -86,19 +133,13 @@ mass = 1.0
 inertia = [1e-3, 1e-3, 1e-3]
 position = [0.0, -0.5, 0.0]
 frames = { pivot = { position = [0.0, 0.5, 0.0] } }
-[joints.shaft]
+""" + "".join(f"""[joints.{joint}]
 type = "revolute"
 body1 = "world"
-body2 = "strip"
-frame2 = "a"
+body2 = "{body}"
+frame2 = "{frame}"
 axis = [0.0, 0.0, 1.0]
-[joints.pin]
-type = "revolute"
-body1 = "world"
-body2 = "bob"
-frame2 = "pivot"
-axis = [0.0, 0.0, 1.0]
-"""
+""" for joint, body, frame in (("shaft", "strip", "a"), ("pin", "bob", "pivot")))
 
 
 #: Compiles of flexsim kernels in this process: during the warm-up and after it (numba reports a
@@ -140,12 +181,16 @@ def warm_up_kernels() -> None:
     later worker on a machine that shares ``NUMBA_CACHE_DIR`` loads). Compiles are counted
     from here on (:func:`kernel_compiles`).
     """
+    import tempfile
+
     from flexsim.api import loads
 
     _count_compiles()
     _COMPILES["phase"] = "warm_up"
     try:
-        loads(WARM_UP_MODEL).run(None)
+        # into a results file, so that the writer's modules (h5py) are loaded here too, not by a sweep's first point
+        with tempfile.TemporaryDirectory(prefix="flexsim-warm-up-") as tmp:
+            loads(WARM_UP_MODEL).run(os.path.join(tmp, "warm-up.results.h5"), plot=False)
     finally:
         _COMPILES["phase"] = "after"
 
@@ -208,6 +253,9 @@ class StudyRuns:
         self.pool = TaskPool(self.parallel, error=FlexsimError, warm_up=warm_up_kernels)
         self.ran = self.failed = self.reused = 0
         self.machines: set[str] = set()
+        #: every task's own outcome (CPU and wall time on its worker, start), in arrival order
+        self.tasks: list[TaskOutcome] = []
+        self._count = threading.Lock()  # arrivals of batches that run together (:meth:`together`)
 
     def __enter__(self) -> "StudyRuns":
         self.pool.__enter__()
@@ -235,7 +283,50 @@ class StudyRuns:
         """``"12 ran (1 failed), 3 reused"``."""
         return f"{self.ran} ran ({self.failed} failed), {self.reused} reused"
 
+    def together(self, studies: Sequence[Callable[["StudyRuns"], Any]]) -> list:
+        """Run several studies at once so that all their runs are tasks of the cluster together.
+
+        Each study runs its batches one after the other, and a batch ends with workers
+        idle behind its longest run; the map over several scenes is several studies, so
+        running them one after the other leaves the cluster idle at the end of each. Here
+        every ``study(self)`` runs in a thread of this process (they wait for the cluster,
+        and one study's own work between its batches, loading variants or judging runs,
+        overlaps the others' runs), the cluster starts before any of them, and their
+        batches go to the scheduler as they come. In process (``workers=1``) the studies
+        run one after the other. Results are those of running each study alone.
+
+        Parameters
+        ----------
+        studies
+            Callables of this :class:`StudyRuns` that run one study each, e.g.
+            ``lambda runs: stability_study(spec, ..., runs=runs)``.
+
+        Returns
+        -------
+        list
+            Each study's return value, in the order of ``studies``. The first study that
+            raised re-raises its error after the others ended.
+        """
+        studies = list(studies)
+        with self:
+            if self.parallel.in_process or len(studies) < 2:
+                return [study(self) for study in studies]
+            self.pool.client  # noqa: B018 (one cluster, started before the threads)
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(max_workers=len(studies), thread_name_prefix="study") as threads:
+                futures = [threads.submit(study, self) for study in studies]
+            return [f.result() for f in futures]
+
     # -- cache -------------------------------------------------------------------------
+    def count(self, task: TaskOutcome, ok: bool) -> None:
+        """Count one task that ran (``ok``: its run succeeded) and keep its outcome and machine."""
+        with self._count:
+            self.ran += 1
+            self.failed += not ok
+            self.machines.add(task.machine)
+            self.tasks.append(replace(task, value=None))
+
     def _cache_path(self, runner, model, settings: RunSettings) -> Path | None:
         if self.cache_dir is None:
             return None
@@ -297,9 +388,7 @@ class StudyRuns:
             if o.machine:
                 out = replace(out, machine=o.machine)
             outcomes[i] = out
-            self.ran += 1
-            self.failed += not out.ok
-            self.machines.add(o.machine)
+            self.count(o, out.ok)
             if o.ok:
                 self._store(paths[i], out)
 

@@ -209,10 +209,10 @@ def figures_of(samples: np.ndarray) -> dict[str, float]:
 
 def run_point(task: PointTask) -> dict:
     """The task of a point: load, change, run into its results file, write its summary JSON."""
-    import flexsim
+    from .executor import cached_model
 
     changes = {**task.changes, "outputs.signals": list(task.signals), "outputs.plot": False}
-    model = flexsim.load(task.model).with_values(changes)
+    model = cached_model(task.model).with_values(changes)
     res = model.run(task.results, plot=False)
     results = res.results
     figs = {s: figures_of(results.signal(s)) for s in task.signals}
@@ -314,7 +314,7 @@ def run_sweep(model_path, sets: Sequence[tuple[str, Sequence]], directory, *, zi
         done[t.index] = p
         counts["ran"] += 1
         counts["failed"] += not p.ok
-        runs.machines.add(o.machine)
+        runs.count(o, p.ok)
         log.info("point %d %s: %s", t.index, dict(points[t.index]), p.status)
 
     runs.pool.map(run_point, todo, errors=POINT_ERRORS, label="sweep", on_result=arrived)

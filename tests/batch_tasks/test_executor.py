@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from batch_tasks import Parallel, TaskPool, run_tasks
+from batch_tasks import Parallel, TaskOutcome, TaskPool, occupancy, run_tasks
 from batch_tasks.errors import TaskError
 
 
@@ -61,3 +61,20 @@ def test_unreachable_scheduler_is_named(monkeypatch):
         port = s.getsockname()[1]
     with pytest.raises(TaskError, match=f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}"):
         run_tasks(square_or_fail, [1], Parallel(scheduler=f"tcp://127.0.0.1:{port}", progress=False))
+
+
+def _task(started: float, wall: float, cpu: float) -> TaskOutcome:
+    return TaskOutcome(0, None, None, cpu, wall, "m", "w", started)
+
+
+def test_occupancy_from_the_tasks_clocks():
+    """Two slots kept busy for 2 s: busy 1; one slot idle half the span: busy 0.75; a lost task
+    (NaN clocks) is left out. Exact arithmetic on the given numbers."""
+    full = occupancy([_task(0, 1, 1), _task(0, 1, 0.5), _task(1, 1, 1), _task(1, 1, 0.5)], 2)
+    assert full == {"span": 2.0, "busy": 1.0, "cpu_share": 0.75, "cpu": 3.0}
+    lost = TaskOutcome(1, None, "KilledWorker: x", float("nan"), float("nan"), "", "")
+    part = occupancy([_task(0, 2, 2), _task(0, 1, 1), lost], 2)
+    assert part["span"] == 2.0 and part["busy"] == 0.75 and part["cpu"] == 3.0
+    import math
+
+    assert math.isnan(occupancy([lost], 2)["busy"])

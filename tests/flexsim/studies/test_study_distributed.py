@@ -14,7 +14,7 @@ import study_models as sm
 from dist_helpers import KillOnce, StopAfter
 
 from flexsim.errors import FlexsimError
-from flexsim.studies.executor import StudyRuns, kernel_compiles
+from flexsim.studies.executor import FileRun, StudyRuns, cached_model, kernel_compiles, run_file
 from flexsim.studies.precision import precision_study
 from flexsim.studies.runs import RunSettings, simulator_runner
 from flexsim.studies.stability import stability_study
@@ -44,12 +44,19 @@ def test_local_cluster_equals_serial_and_survives_a_killed_worker(tmp_path):
         compiles = runs.pool.client.run(kernel_compiles)
         assert len(compiles) == 2 and all(c["after"] == 0 for c in compiles.values()), compiles
         killed = stability_study(spec, runner=KillOnce(tmp_path / "killed", 1e-4), **KW, runs=runs)
+        # two studies together (one pool of tasks) give what each gives alone
+        both = runs.together([lambda r: precision_study(spec, **KW, runs=r),
+                              lambda r: stability_study(spec, **KW, use_reference=False, runs=r)])
         # also on the worker started in place of the killed one (if it has joined yet)
         assert all(c["after"] == 0 for c in runs.pool.client.run(kernel_compiles).values())
     key = [(p.method, p.setting, p.status, dict(p.errors), p.steps) for p in serial.points]
     assert [(p.method, p.setting, p.status, dict(p.errors), p.steps) for p in dist.points] == key
     assert "runs on 1 machine(s)" in dist.machine
     assert (tmp_path / "killed").is_file(), "the runner never killed its worker"
+    assert [(p.method, p.setting, p.status, dict(p.errors), p.steps) for p in both[0].points] == key
+    alone = stability_study(spec, **KW, use_reference=False)
+    assert [(c.method, c.setting, c.verdict, c.t_reached) for c in both[1].cells] == \
+        [(c.method, c.setting, c.verdict, c.t_reached) for c in alone.cells]
     reference = stability_study(spec, **KW)
     assert [(c.method, c.setting, c.verdict, c.error) for c in killed.cells] == \
         [(c.method, c.setting, c.verdict, c.error) for c in reference.cells]
@@ -95,3 +102,23 @@ def test_cached_run_keeps_samples_and_machine(tmp_path):
     for name in out.signals:
         np.testing.assert_array_equal(back.signals[name], out.signals[name])
     assert math.isclose(back.cpu_time, out.cpu_time)
+
+
+def test_a_model_file_is_loaded_once_per_process_and_again_when_changed(tmp_path):
+    """Runs of a model file through the per-process model cache give the samples of a fresh load bit
+    for bit (the records are not changed by a run); a changed file is loaded again."""
+    import flexsim
+
+    path = sm.pendulum(tmp_path)
+    settings = RunSettings(integrator="gen-alpha", tolerance=1e-4)
+    first, second = run_file(FileRun(str(path), settings)), run_file(FileRun(str(path), settings))
+    fresh = simulator_runner(flexsim.load(path).spec, settings)
+    for name in fresh.signals:
+        np.testing.assert_array_equal(first.signals[name], fresh.signals[name])
+        np.testing.assert_array_equal(second.signals[name], fresh.signals[name])
+    assert cached_model(path) is cached_model(path)
+    old = cached_model(path)
+    text = path.read_text()
+    path.write_text(text.replace("t_end = 1.0", "t_end = 0.5") + "\n")
+    assert cached_model(path) is not old
+    assert cached_model(path).spec.text != old.spec.text

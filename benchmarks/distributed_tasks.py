@@ -1,7 +1,7 @@
 """Studies and sweeps on 1 and 2 Dask workers: speed-up, CPU per task, scheduler overhead.
 
-    .venv/bin/python benchmarks/distributed.py                 # full: ~10 min on 2 cores
-    .venv/bin/python benchmarks/distributed.py --quick         # smoke run, ~2 min
+    .venv/bin/python benchmarks/distributed_tasks.py                 # full: ~10 min on 2 cores
+    .venv/bin/python benchmarks/distributed_tasks.py --quick         # smoke run, ~2 min
 
 Measures, on this machine:
 
@@ -11,9 +11,14 @@ Measures, on this machine:
 3. a 16-point sweep of ``examples/slider_crank`` (4 drive speeds x 4 friction coefficients)
    with 1 and 2 workers;
 4. the four-scene stability map (every shipped scene, 3 adaptive methods x 3 tolerances)
-   with 1 and 2 workers; the references are computed and cached first (they are 2 runs
-   per scene in this process, the same for both), so the timed part is the map's runs.
+   with 1 and 2 workers, the four scenes' studies run together (``StudyRuns.together``: one
+   pool of 36 tasks); the references are computed and cached first (they are 2 runs per
+   scene in this process, the same for both), so the timed part is the map's runs.
 
+3 and 4 run as ``--repeat`` pairs (1 worker, then 2, back to back) and report the median
+of the wall ratios and, from the tasks' own clocks, the CPU per task, the sum of the tasks'
+CPU over wall x workers (efficiency: 1 when both workers did nothing but the tasks) and how
+busy the workers were (task wall time over span x workers: below 1 when a worker waited).
 Every figure is written to ``docs/figures/distributed.json`` with the machine and the load
 average before and after (the machine is shared: the CPU sums say how much work was done
 whatever the wall clock shows).
@@ -31,9 +36,6 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-# This file's name is the name of Dask's package: keep its folder off the path (here and in the
-# worker processes, which inherit sys.path) so that "import distributed" finds Dask.
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 sys.path.insert(0, str(ROOT))
 
 SCENES = {"slider_crank": 2.0, "helicopter_rotor": 1.0, "beam_buckling": 2.0, "engine": 0.1}
@@ -94,6 +96,20 @@ def _timed(fn):
     return out, time.perf_counter() - w0, l0, os.getloadavg()[0]
 
 
+def _task_figures(runs, wall: float, workers: int) -> dict:
+    """CPU per task and how busy the workers were, from the tasks' own clocks (batch_tasks.occupancy)."""
+    from batch_tasks import occupancy
+
+    tasks = runs.tasks
+    cpu = [t.cpu_time for t in tasks]
+    occ = occupancy(tasks, workers)
+    return {"tasks": len(tasks), "task_cpu_sum_s": sum(cpu), "task_cpu_median_s": statistics.median(cpu),
+            "task_cpu_max_s": max(cpu), "task_wall_sum_s": sum(t.wall_time for t in tasks),
+            "workers_busy": occ["busy"], "task_cpu_share": occ["cpu_share"],
+            # the work done per second of wall against what the workers could do: 1 = perfect
+            "efficiency": sum(cpu) / (wall * workers), "cpu_speedup": sum(cpu) / wall}
+
+
 def sweep_bench(workers: int, out: Path, t_end: float) -> dict:
     from flexsim.studies.executor import StudyRuns
     from flexsim.studies.sweep import run_sweep
@@ -104,13 +120,12 @@ def sweep_bench(workers: int, out: Path, t_end: float) -> dict:
     with StudyRuns(workers=workers, progress=False) as runs:
         if not runs.parallel.in_process:
             runs.pool.client  # noqa: B018 (start the cluster outside the timed part)
-        sw, wall, l0, l1 = _timed(lambda: run_sweep(model, sets, out / f"sweep-{workers}",
+        sw, wall, l0, l1 = _timed(lambda: run_sweep(model, sets, out / f"sweep-{workers}-{time.time_ns()}",
                                                     signals=["joints.slide.position"], runs=runs))
         warm = _warm_up_cpu(runs)
-    cpu = [p.cpu_time for p in sw.points]
+        figs = _task_figures(runs, wall, workers)
     return {"workers": workers, "points": len(sw.points), "failed": sw.counts["failed"], "wall_s": wall,
-            "task_cpu_sum_s": sum(cpu), "task_cpu_max_s": max(cpu), "task_cpu_median_s": statistics.median(cpu), "load_before": l0,
-            "load_after": l1, "warm_up_cpu_s": warm}
+            **figs, "load_before": l0, "load_after": l1, "warm_up_cpu_s": warm}
 
 
 def _warm_up_cpu(runs) -> list[float]:
@@ -121,8 +136,7 @@ def _warm_up_cpu(runs) -> list[float]:
     return sorted(got.values())
 
 
-def stability_bench(workers: int, cache: Path, quick: bool) -> dict:
-    from flexsim.studies.executor import StudyRuns
+def _scene_specs(cache: Path, quick: bool) -> dict:
     from flexsim.studies.stability import stability_study
     from flexsim.studies.variants import load_variant, read_model_data, variant_data
 
@@ -131,49 +145,85 @@ def stability_bench(workers: int, cache: Path, quick: bool) -> dict:
     for s in scenes:
         path = ROOT / "examples" / s / "model.toml"
         specs[s] = load_variant(path, variant_data(read_model_data(path), signals=SCORED[s]), cache / "variants")
-    kw = dict(tolerances=TOLS, steps=[], reference="gen-alpha", reference_tolerance=1e-8,
-              max_reference_error=0.5, budget=60.0, cache_dir=cache / "refs")
     for s in scenes:  # references into the cache, outside the timed part
-        stability_study(specs[s], **kw, t_end=SCENES[s], integrators=[], name=s)
-    cells = []
+        stability_study(specs[s], **_map_kwargs(cache), t_end=SCENES[s], integrators=[], name=s)
+    return specs
+
+
+def _map_kwargs(cache: Path) -> dict:
+    return dict(tolerances=TOLS, steps=[], reference="gen-alpha", reference_tolerance=1e-8,
+                max_reference_error=0.5, budget=60.0, cache_dir=cache / "refs")
+
+
+def stability_bench(workers: int, cache: Path, specs: dict) -> dict:
+    """The map over the scenes: every scene a study, all run together (one pool of tasks)."""
+    from flexsim.studies.executor import StudyRuns
+    from flexsim.studies.stability import stability_study
+
+    kw = _map_kwargs(cache)
+
+    def study(s):
+        return lambda runs: stability_study(specs[s], **kw, integrators=METHODS, t_end=SCENES[s], runs=runs, name=s)
+
     with StudyRuns(workers=workers, progress=False) as runs:
         if not runs.parallel.in_process:
             runs.pool.client  # noqa: B018
-
-        def all_scenes():
-            for s in scenes:
-                cells.extend(stability_study(specs[s], **kw, integrators=METHODS, t_end=SCENES[s], runs=runs,
-                                             name=s).cells)
-
-        _, wall, l0, l1 = _timed(all_scenes)
-    return {"workers": workers, "scenes": scenes, "runs": len(cells), "wall_s": wall,
+        maps, wall, l0, l1 = _timed(lambda: runs.together([study(s) for s in specs]))
+        figs = _task_figures(runs, wall, workers)
+    cells = [c for m in maps for c in m.cells]
+    return {"workers": workers, "scenes": list(specs), "runs": len(cells), "wall_s": wall,
             "run_cpu_sum_s": sum(c.cpu_time for c in cells), "run_cpu_max_s": max(c.cpu_time for c in cells),
-            "load_before": l0, "load_after": l1,
-            "verdicts": [c.verdict for c in cells]}
+            **figs, "load_before": l0, "load_after": l1, "verdicts": [c.verdict for c in cells]}
+
+
+def _pairs(name: str, bench, repeat: int) -> dict:
+    """1 and 2 workers back to back, ``repeat`` times; the medians of the ratios."""
+    rows = []
+    for _ in range(repeat):
+        pair = [bench(1), bench(2)]
+        rows.extend(pair)
+        one, two = pair
+        print(f"{name}: wall {one['wall_s']:.1f} s -> {two['wall_s']:.1f} s ({one['wall_s'] / two['wall_s']:.2f}); "
+              f"efficiency {one['efficiency']:.2f} / {two['efficiency']:.2f}, workers busy {two['workers_busy']:.2f}, "
+              f"task CPU median {two['task_cpu_median_s']:.3g} s; load {one['load_before']:.1f}-{two['load_after']:.1f}",
+              flush=True)
+    ones, twos = rows[0::2], rows[1::2]
+    return {"runs": rows,
+            "wall_speedup_median": statistics.median(a["wall_s"] / b["wall_s"] for a, b in zip(ones, twos)),
+            "cpu_speedup_median": statistics.median(b["cpu_speedup"] for b in twos),
+            "efficiency_median": statistics.median(b["efficiency"] for b in twos),
+            "workers_busy_median": statistics.median(b["workers_busy"] for b in twos)}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="two scenes, short sweep runs")
+    ap.add_argument("--repeat", type=int, default=3, help="1-vs-2 worker pairs per benchmark (default 3)")
+    ap.add_argument("--only", choices=["sweep", "stability"], help="one of the two benchmarks")
     ap.add_argument("-o", "--output", default=str(ROOT / "docs" / "figures" / "distributed.json"))
     args = ap.parse_args(argv)
     from flexsim.studies.output import machine_info
 
     work = Path(tempfile.mkdtemp(prefix="flexsim-dist-bench-"))
-    res = {"machine": machine_info(), "cores": os.cpu_count(), "quick": args.quick}
+    res = {"machine": machine_info(), "cores": os.cpu_count(), "quick": args.quick, "repeat": args.repeat}
     res["overhead"] = overhead(100 if args.quick else 400)
     print("overhead", res["overhead"], flush=True)
     res["data"] = data_sizes()
     print("data", res["data"], flush=True)
     t_end = 0.5 if args.quick else 2.0
-    res["sweep"] = [sweep_bench(w, work, t_end) for w in (1, 2)]
-    print("sweep", res["sweep"], flush=True)
-    res["stability"] = [stability_bench(w, work / "stab", args.quick) for w in (1, 2)]
-    assert res["stability"][0]["verdicts"] == res["stability"][1]["verdicts"], "verdicts differ between 1 and 2 workers"
+    if args.only in (None, "sweep"):
+        res["sweep"] = _pairs("sweep", lambda w: sweep_bench(w, work, t_end), args.repeat)
+    if args.only in (None, "stability"):
+        specs = _scene_specs(work / "stab", args.quick)
+        res["stability"] = _pairs("stability map", lambda w: stability_bench(w, work / "stab", specs), args.repeat)
+        verdicts = {tuple(r["verdicts"]) for r in res["stability"]["runs"]}
+        assert len(verdicts) == 1, "verdicts differ between runs"
     for k in ("sweep", "stability"):
-        res[f"{k}_speedup"] = res[k][0]["wall_s"] / res[k][1]["wall_s"]
-    print("stability", [{k: v for k, v in r.items() if k != "verdicts"} for r in res["stability"]])
-    print(f"speed-up with 2 workers: sweep {res['sweep_speedup']:.2f}, stability map {res['stability_speedup']:.2f}")
+        if k in res:
+            r = res[k]
+            print(f"{k}: median of {args.repeat} pairs: wall speed-up {r['wall_speedup_median']:.2f}, "
+                  f"task CPU / wall with 2 workers {r['cpu_speedup_median']:.2f} (efficiency "
+                  f"{r['efficiency_median']:.2f}), workers busy {r['workers_busy_median']:.2f}")
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(res, indent=1))
