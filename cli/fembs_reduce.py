@@ -2,7 +2,10 @@
 
 Several meshes are reduced as independent tasks (``--workers N`` / ``--scheduler ADDRESS``,
 docs/distributed.md), each writing its SID beside its mesh (or into ``--output-dir``) and a
-``<sid>.summary.txt``; a mesh that fails is reported and the others finish.
+``<sid>.summary.txt``; a mesh that fails is reported and the others finish. With
+``--variants FILE`` every mesh is reduced once per option set of the file
+(``[variants.NAME]`` tables of reduce options over the command line's), into
+``<mesh>-<NAME>.sid.h5``.
 """
 
 from __future__ import annotations
@@ -24,6 +27,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "several are reduced as independent tasks with the same options")
     p.add_argument("-o", "--output", help="SID file to write (default: MESH with .sid.h5 beside it; one mesh only)")
     p.add_argument("--output-dir", help="directory of the SID files of several meshes (default: beside each mesh)")
+    p.add_argument("--variants", metavar="FILE",
+                   help="TOML file of option sets, [variants.NAME] tables of reduce options (modes = 6, frm = "
+                   "[\"tip\"], frame = \"root\", ...) over the command line's: each mesh is reduced once per "
+                   "variant, as tasks, into MESH-NAME.sid.h5 (docs/distributed.md)")
     p.add_argument("--material", help="material for every element: steel|aluminium|titanium or E,NU,RHO "
                    "(in --units); default: the deck's sections/MAT1, else the mesh's 'material:<name>' groups")
     p.add_argument("--units", default="m-kg-s", choices=["m-kg-s", "mm-t-s", "mm-kg-ms"],
@@ -102,21 +109,51 @@ def _plan(args, mesh: str) -> dict:
                        basis=args.basis, validate=not args.no_validate, surface=not args.no_surface, spell=flag_name)
 
 
-def run(args) -> int:
+def _variant_output(args, mesh: str, name: str) -> str:
+    from fembs_py.api import variant_output
+    from fembs_py.sid.io import check_sid_output
+
+    out = str(variant_output(mesh, name, args.output_dir, args.format or "h5"))
+    check_sid_output(out, {mesh: "the mesh file"})
+    return out
+
+
+def _jobs(args) -> list["ReduceJob"]:
+    """Every mesh (under every variant), its output and options, checked before any reduction starts."""
     meshes = list(args.mesh)
-    if len(meshes) > 1 and args.output is not None:
-        raise FembsError(f"-o names one SID file but {len(meshes)} meshes are given: drop -o (each SID goes "
-                         "beside its mesh) or give --output-dir DIR")
+    if args.output is not None and (len(meshes) > 1 or args.variants is not None):
+        what = f"{len(meshes)} meshes are given" if len(meshes) > 1 else "--variants writes one per variant"
+        raise FembsError(f"-o names one SID file but {what}: drop -o (each SID goes beside its mesh) or give "
+                         "--output-dir DIR")
     if args.output_dir is not None and not os.path.isdir(args.output_dir):
         raise FembsError(f"--output-dir {args.output_dir!r}: no such directory")
+    if args.variants is None:
+        jobs = []
+        for m in meshes:
+            _plan(args, m)
+            jobs.append(ReduceJob(m, _output(args, m)))
+        return jobs
+    from fembs_py.api import read_variants
+
+    variants = read_variants(args.variants)  # unknown keys and wrong kinds of value, named, first
     jobs = []
-    for m in meshes:  # every mesh, output and option checked before any reduction starts
-        _plan(args, m)
-        jobs.append(ReduceJob(m, _output(args, m)))
+    for m in meshes:
+        for name, opts in variants.items():
+            job = ReduceJob(m, _variant_output(args, m, name), name, tuple(opts.items()))
+            try:
+                _plan(with_variant(args, job), m)
+            except FembsError as exc:
+                raise FembsError(f"{args.variants} [variants.{name}]: {exc}") from None
+            jobs.append(job)
+    return jobs
+
+
+def run(args) -> int:
+    jobs = _jobs(args)
     twice = sorted({j.output for j in jobs if [k.output for k in jobs].count(j.output) > 1})
     if twice:
         raise FembsError(f"two meshes would write the same SID file {twice[0]!r}")
-    if len(jobs) == 1 and args.workers == 1 and args.scheduler is None:
+    if len(jobs) == 1 and args.variants is None and args.workers == 1 and args.scheduler is None:
         print(reduce_one(jobs[0], args, progress=sys.stderr.isatty()))
         return 0
     return _reduce_many(jobs, args)
@@ -124,10 +161,36 @@ def run(args) -> int:
 
 @dataclass(frozen=True)
 class ReduceJob:
-    """One mesh of a batch and where its SID goes."""
+    """One reduction of a batch: the mesh, where its SID goes and its variant's options."""
 
     mesh: str
     output: str
+    variant: str | None = None
+    options: tuple = ()  # (key, value) pairs of the variant's reduce options
+
+
+#: reduce options whose command-line attribute says the opposite (--no-validate, --no-surface)
+_NEGATED = {"validate": "no_validate", "surface": "no_surface"}
+
+
+def with_variant(args, job: ReduceJob):
+    """The parsed arguments with the job's variant options over them (``args`` itself without any)."""
+    if not job.options:
+        return args
+    from fembs_py.api import merge_options
+
+    options = dict(job.options)
+    changed = dict(vars(args))
+    counts = merge_options({"modes": args.modes, "fmax": args.fmax}, options)  # one replaces the other
+    changed["modes"], changed["fmax"] = counts.get("modes"), counts.get("fmax")
+    for key, value in options.items():
+        if key in _NEGATED:
+            changed[_NEGATED[key]] = not value
+        elif key in ("frm", "coupling"):
+            changed[key] = [value] if isinstance(value, str) else list(value or ())
+        else:
+            changed[key] = value
+    return argparse.Namespace(**changed)
 
 
 def reduce_task(item: tuple) -> str:
@@ -165,8 +228,10 @@ def _reduce_many(jobs, args) -> int:
             print(f"  (CPU {o.cpu_time:.3g} s on {o.machine}; summary {job.output}.summary.txt)")
         else:
             failed += 1
-            print(f"fembs reduce: {job.mesh} FAILED: {o.error}")
-    print(f"fembs reduce: {len(jobs)} meshes, {len(jobs) - failed} reduced, {failed} failed")
+            print(f"fembs reduce: {job.mesh}" + (f" [variant {job.variant}]" if job.variant else "")
+                  + f" FAILED: {o.error}")
+    what = f"{len(jobs)} meshes" if args.variants is None else f"{len(jobs)} reductions ({len(args.mesh)} mesh(es) x variants)"
+    print(f"fembs reduce: {what}, {len(jobs) - failed} reduced, {failed} failed")
     return 1 if failed else 0
 
 
@@ -174,6 +239,7 @@ def reduce_one(job: ReduceJob, args, progress: bool) -> str:
     """Reduce one mesh into ``job.output``; the summary the command prints."""
     from fembs_py.reduction.pipeline import peak_memory_mb, run_reduce
 
+    args = with_variant(args, job)
     plan = _plan(args, job.mesh)
     opts = plan["options"]
     out = job.output
@@ -190,7 +256,7 @@ def reduce_one(job: ReduceJob, args, progress: bool) -> str:
     total = time.perf_counter() - t0
     red = res.reduction
     mesh = red.fe.mesh
-    say(f"fembs reduce: {job.mesh} -> {out}")
+    say(f"fembs reduce: {job.mesh}" + (f" [variant {job.variant}]" if job.variant else "") + f" -> {out}")
     say(f"  mesh      {mesh.n_nodes} nodes, {mesh.n_elements} tet{10 if mesh.order == 2 else 4}, "
           f"{red.fe.n_dofs} DOFs, mass {res.sid.mass:.6g} kg"
           + (f", {mesh.n_reoriented} element(s) reoriented" if mesh.n_reoriented else "")

@@ -8,6 +8,7 @@ same checks. It returns the SID and the validation table and writes a file only 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from pathlib import Path
@@ -174,8 +175,6 @@ def reduce_plan(mesh: str | os.PathLike, *, modes: int | None = None, fmax: floa
     FembsError
         An unreadable mesh or a bad option, named by ``spell``, before any work.
     """
-    import dataclasses
-
     from fembs_py.reduction.coupling import parse_coupling_spec
     from fembs_py.reduction.reduce import DEFAULT_MODES, ReductionOptions
 
@@ -236,3 +235,287 @@ def check_sid(sid: "SID | str | os.PathLike", rtol: float | None = None) -> "Con
     if isinstance(sid, (str, os.PathLike)):
         sid = read_sid(Path(sid))
     return check_consistency(sid) if rtol is None else check_consistency(sid, rtol)
+
+
+# -- batch reductions: several meshes, several option sets, as tasks (docs/python-api.md) ---------
+
+#: The options of :func:`reduce` a variant may set, and the kind of value each takes.
+REDUCE_OPTIONS: dict[str, str] = {
+    "modes": "int", "fmax": "float", "frame": "str", "frm": "list of str", "geometric_stiffness": "bool",
+    "material": "str", "units": "str", "coupling": "str or list of str", "nodes": "int", "damping": "float",
+    "order": "int", "fixed_modes": "int", "cutoff": "float", "frm_shift": "float", "basis": "str",
+    "validate": "bool", "surface": "bool",
+}
+
+_KIND_TEXT = {"int": "a whole number", "float": "a number", "str": "a string", "bool": "true or false",
+              "list of str": "a list of strings", "str or list of str": "a string or a list of strings"}
+
+
+def _fits(kind: str, value) -> bool:
+    if kind == "int":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == "float":
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if kind == "bool":
+        return isinstance(value, bool)
+    strings = isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value)
+    if kind == "list of str":
+        return strings
+    return isinstance(value, str) or (kind == "str or list of str" and strings)
+
+
+def check_reduce_options(options: dict, where: str, spell: Callable[[str], str] = option_name) -> dict:
+    """``options`` (keyword -> value of :func:`reduce`) checked for names and kinds of values.
+
+    Parameters
+    ----------
+    options
+        E.g. one variant of a variants file: ``{"modes": 6, "frm": ["tip"]}``.
+    where
+        Names the options in a message (``"variants.toml [variants.m6]"``).
+    spell
+        How an option is named (``modes=``, or ``modes`` in a file).
+
+    Returns
+    -------
+    dict
+        A copy (lists as tuples).
+
+    Raises
+    ------
+    FembsError
+        Naming ``where`` and the key: an unknown option (with the known ones) or a value of
+        the wrong kind. The values' ranges are checked by :func:`reduce_plan`.
+    """
+    if not isinstance(options, dict):
+        raise FembsError(f"{where}: expected a table of options, got {options!r}")
+    out = {}
+    for key, value in options.items():
+        kind = REDUCE_OPTIONS.get(key)
+        if kind is None:
+            raise FembsError(f"{where}: unknown option {spell(key)!r}; expected any of "
+                             + ", ".join(REDUCE_OPTIONS))
+        if value is not None and not _fits(kind, value):
+            raise FembsError(f"{where}: {spell(key)} expects {_KIND_TEXT[kind]}, got {value!r}")
+        out[key] = tuple(value) if isinstance(value, list) else value
+    return out
+
+
+def merge_options(common: dict, variant: dict) -> dict:
+    """A variant's options over the common ones; a variant giving ``modes`` or ``fmax`` replaces
+    the other of the two (they exclude each other)."""
+    out = dict(common)
+    for key, other in (("modes", "fmax"), ("fmax", "modes")):
+        if variant.get(key) is not None and other not in variant:
+            out.pop(other, None)
+    out.update(variant)
+    return out
+
+
+def read_variants(path: str | os.PathLike) -> dict[str, dict]:
+    """The option sets of a variants file: ``[variants.NAME]`` tables of :func:`reduce` options.
+
+    ::
+
+        [variants.m6]
+        modes = 6
+        [variants.m12-frm]
+        modes = 12
+        frm = ["tip"]
+
+    Returns
+    -------
+    dict
+        Variant name -> its checked options (:func:`check_reduce_options`), in file order.
+
+    Raises
+    ------
+    FembsError
+        Naming the file and the variant: an unreadable file, no ``[variants]`` table, a name
+        that cannot be part of a file name, an unknown key or a value of the wrong kind.
+    """
+    import tomllib
+
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise FembsError(f"{path}: cannot read the variants file ({exc})") from None
+    extra = sorted(set(data) - {"variants"})
+    if extra:
+        raise FembsError(f"{path}: unknown table or key {extra[0]!r}; a variants file has only [variants.NAME] tables")
+    table = data.get("variants")
+    if not isinstance(table, dict) or not table:
+        raise FembsError(f"{path}: no variants; give one [variants.NAME] table of reduce options per variant")
+    return {check_variant_name(name, f"{path} [variants.{name}]"):
+            check_reduce_options(opts, f"{path} [variants.{name}]", spell=str) for name, opts in table.items()}
+
+
+def check_variant_name(name: str, where: str) -> str:
+    """A variant's name, which goes into its SID file's name (letters, digits, ``-``, ``_``, ``.``)."""
+    if not name or not all(c.isalnum() or c in "-_." for c in name) or name.startswith("."):
+        raise FembsError(f"{where}: a variant's name goes into its SID file name: use letters, digits, "
+                         f"'-', '_' or '.' (got {name!r})")
+    return name
+
+
+def variant_output(mesh: str | os.PathLike, variant: str | None, output_dir: str | os.PathLike | None = None,
+                   fmt: str = "h5") -> Path:
+    """Where a batch writes the SID of ``mesh`` under ``variant``: ``<stem>-<variant>.sid.h5``
+    beside the mesh, or in ``output_dir``; ``<stem>.sid.h5`` without a variant."""
+    from fembs_py.reduction.pipeline import default_output
+
+    out = default_output(mesh, fmt)
+    if variant is not None:
+        stem = Path(mesh).name[: -len(Path(mesh).suffix)] if Path(mesh).suffix else Path(mesh).name
+        out = out.with_name(f"{stem}-{variant}" + out.name[len(stem):])
+    return out if output_dir is None else Path(output_dir) / out.name
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchReduction:
+    """One reduction of :func:`reduce_many`.
+
+    Attributes
+    ----------
+    mesh
+        The mesh file.
+    variant
+        The option set's name (None: the common options only).
+    output
+        The SID file written (``""`` when the reduction failed).
+    ok, error
+        Whether it succeeded; why not (``"ExceptionType: message"``), else None.
+    frequencies
+        Eigenfrequencies [Hz] of the kept modes, in the SID's mode order.
+    validation_error
+        Largest relative frequency error against the full FE model (NaN without validation).
+    mass
+        Body mass [kg].
+    n_dofs
+        Degrees of freedom of the full FE model.
+    cpu_time, wall_time
+        Process CPU time and wall time [s] of the task on its worker.
+    machine
+        Where it ran (host and CPU model).
+    """
+
+    mesh: str
+    variant: str | None
+    output: str
+    ok: bool
+    error: str | None
+    frequencies: tuple[float, ...] = ()
+    validation_error: float = math.nan
+    mass: float = math.nan
+    n_dofs: int = 0
+    cpu_time: float = math.nan
+    wall_time: float = math.nan
+    machine: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class _BatchTask:
+    mesh: str
+    variant: str | None
+    output: str
+    options: dict
+
+
+def _reduce_task(task: _BatchTask) -> dict:
+    """One reduction on a worker: the SID into ``task.output``; what the record needs."""
+    import numpy as np
+
+    res = reduce(task.mesh, **task.options, output=task.output)
+    rep = res.validation
+    err = float(np.max(np.abs(rep.frequency_error))) if rep is not None and len(rep.frequency_error) else math.nan
+    return {"frequencies": tuple(float(f) for f in res.reduction.frequencies), "validation_error": err,
+            "mass": float(res.sid.mass), "n_dofs": int(res.reduction.fe.n_dofs)}
+
+
+def reduce_many(meshes: str | os.PathLike | Sequence[str | os.PathLike], *,
+                variants: "dict[str, dict] | str | os.PathLike | None" = None,
+                output_dir: str | os.PathLike | None = None, format: str = "h5", workers: int | None = 1,
+                scheduler: str | None = None, progress: bool | None = False,
+                **options) -> tuple[BatchReduction, ...]:
+    """Reduce several meshes, or one mesh under several option sets, as independent tasks.
+
+    Every (mesh, variant) pair is one reduction as :func:`reduce` does it, writing its SID;
+    where the tasks run does not change them (``workers``/``scheduler`` as for the studies,
+    docs/distributed.md). A reduction that fails is a record with its reason; the others go on.
+
+    Parameters
+    ----------
+    meshes
+        One mesh file or several.
+    variants
+        Option sets by name (``{"m6": {"modes": 6}, "frm": {"modes": 6, "frm": ["tip"]}}``)
+        or a variants file (:func:`read_variants`); each is applied over ``options``. None:
+        one reduction per mesh with ``options``.
+    output_dir
+        Directory of the SID files (default: beside each mesh); names from
+        :func:`variant_output`.
+    format
+        ``"h5"`` (``.sid.h5``) or another SID format's name.
+    workers, scheduler
+        1: in this process; N: a LocalCluster of N single-threaded workers; None: one per
+        core; ``scheduler``: the address of a running Dask scheduler (then the files must be
+        on a file system every worker sees).
+    progress
+        Draw a progress bar over the tasks on stderr (None: when stderr is a terminal).
+    **options
+        Keyword arguments of :func:`reduce` common to all (``modes=6``, ``frame="root"``).
+
+    Returns
+    -------
+    tuple of BatchReduction
+        Mesh by mesh, variant by variant in the order given.
+
+    Raises
+    ------
+    FembsError
+        Before any task starts: an unknown option or variant key (named), a bad value
+        (:func:`reduce_plan`), an output that may not be written, two reductions writing one
+        file, an unreachable scheduler.
+    """
+    from fembs_py.sid.errors import SIDError
+    from fembs_py.sid.io import check_sid_output
+
+    meshes = [str(meshes)] if isinstance(meshes, (str, os.PathLike)) else [str(m) for m in meshes]
+    if not meshes:
+        raise FembsError("reduce_many: no mesh given")
+    common = check_reduce_options(dict(options), "reduce_many")
+    if variants is None:
+        sets: dict[str | None, dict] = {None: {}}
+    elif isinstance(variants, (str, os.PathLike)):
+        sets = dict(read_variants(variants))
+    else:
+        if not isinstance(variants, dict) or not variants:
+            raise FembsError(f"variants: expected a dict of option sets by name or a variants file, got {variants!r}")
+        sets = {check_variant_name(str(n), f"variants[{n!r}]"): check_reduce_options(v, f"variants[{n!r}]")
+                for n, v in variants.items()}
+    if output_dir is not None and not Path(output_dir).is_dir():
+        raise FembsError(f"output_dir {str(output_dir)!r}: no such directory")
+    tasks = []
+    for mesh in meshes:
+        for name, opts in sets.items():
+            merged = merge_options(common, opts)
+            reduce_plan(mesh, **merged)  # every option set checked before any task
+            out = variant_output(mesh, name, output_dir, format)
+            check_sid_output(out, {mesh: "the mesh file"})
+            tasks.append(_BatchTask(mesh, name, str(out), merged))
+    outs = [t.output for t in tasks]
+    twice = sorted({o for o in outs if outs.count(o) > 1})
+    if twice:
+        raise FembsError(f"two reductions would write the same SID file {twice[0]!r}")
+    from batch_tasks import Parallel, TaskPool
+    from batch_tasks.errors import TaskError
+
+    try:
+        parallel = Parallel(workers=workers, scheduler=scheduler, progress=progress)
+    except TaskError as exc:
+        raise FembsError(str(exc)) from None
+    with TaskPool(parallel, error=FembsError) as pool:
+        got = pool.map(_reduce_task, tasks, errors=(FembsError, SIDError, OSError), label="reduce")
+    return tuple(BatchReduction(t.mesh, t.variant, t.output if o.ok else "", o.ok, o.error,
+                                cpu_time=o.cpu_time, wall_time=o.wall_time, machine=o.machine,
+                                **(o.value if o.ok else {})) for t, o in zip(tasks, got))
