@@ -237,27 +237,58 @@ def _reusable(task: PointTask) -> dict | None:
     return data
 
 
-def check_points(model_path, points: Sequence[Mapping[str, Any]], signals: Sequence[str] | None):
+def point_problems(item: tuple) -> list:
+    """The task that checks a chunk of points: ``(model file, signals, [(index, changes), ...])``
+    -> ``[(index, reason, path, key), ...]`` of the points the model format refuses (none: ``[]``)."""
+    from flexsim.errors import ModelFileError
+
+    from .executor import cached_model
+
+    path, names, chunk = item
+    base = cached_model(path)
+    bad = []
+    for i, p in chunk:
+        try:
+            base.with_values({**p, "outputs.signals": list(names), "outputs.plot": False})
+        except ModelFileError as exc:
+            bad.append((i, exc.reason, None if exc.path is None else str(exc.path), exc.key))
+    return bad
+
+
+def check_points(model_path, points: Sequence[Mapping[str, Any]], signals: Sequence[str] | None,
+                 runs: StudyRuns | None = None):
     """Validate every point (and the signals) on the model before any task; the signals to record.
+
+    On a cluster (``runs`` not in process) the points are checked in one chunk per worker,
+    each worker loading the model once (:func:`~flexsim.studies.executor.cached_model`), so
+    checking a large sweep of a model with SID files (0.6 s a point for ``examples/engine``)
+    is not a serial part of the sweep; in process they are checked here.
 
     Raises
     ------
     ModelFileError
-        Naming the key (and the point's values) that the model format refuses.
+        Naming the key (and the values of the first point, in order, that the model format refuses).
     """
-    import flexsim
     from flexsim.errors import ModelFileError
 
-    base = flexsim.load(model_path)
+    from .executor import cached_model
+
+    base = cached_model(model_path)
     names = list(signals) if signals else [s.text for s in base.spec.outputs.signals]
     if not names:
         raise FlexsimError(f"{model_path}: the model records no signal ([outputs].signals); give --signals")
-    for p in points:
-        try:
-            base.with_values({**p, "outputs.signals": names, "outputs.plot": False})
-        except ModelFileError as exc:
-            where = ", ".join(f"{k}={_show(v)}" for k, v in p.items())
-            raise ModelFileError(f"sweep point {where}: {exc.reason}", exc.path, exc.key) from None
+    indexed = list(enumerate(points))
+    path = str(Path(model_path).absolute())
+    if runs is None or runs.parallel.in_process or len(points) < 2:
+        bad = point_problems((path, names, indexed))
+    else:
+        n = max(1, min(len(indexed), runs.slots))
+        chunks = [(path, names, indexed[k::n]) for k in range(n)]
+        bad = [b for o in runs.pool.map(point_problems, chunks, label="sweep check") for b in o.value]
+    if bad:
+        i, reason, where_path, key = min(bad, key=lambda b: b[0])
+        where = ", ".join(f"{k}={_show(v)}" for k, v in points[i].items())
+        raise ModelFileError(f"sweep point {where}: {reason}", where_path, key)
     return names
 
 
@@ -285,7 +316,7 @@ def run_sweep(model_path, sets: Sequence[tuple[str, Sequence]], directory, *, zi
 
     runs = runs if runs is not None else StudyRuns()
     points = sweep_points(sets, zipped)
-    names = check_points(model_path, points, signals)
+    names = check_points(model_path, points, signals, runs)
     directory = Path(directory).absolute()
     directory.mkdir(parents=True, exist_ok=True)
     model_abs = str(Path(model_path).absolute())

@@ -155,3 +155,11 @@ def test_sweep_on_a_running_scheduler_equals_in_process(tmp_path, capsys, dask_c
         [{k: v for k, v in r.items() if k not in drop} for r in here]
     summary = json.loads((tmp_path / "there" / "point-000.json").read_text())
     assert summary["machine"] and summary["cpu_time"] > 0
+    # the points are checked on the workers (a chunk each) and a bad one still stops the sweep before
+    # any point runs, naming the key and the first bad point
+    bad = tmp_path / "bad"
+    assert main(["sweep", str(model), "--set", "bodies.bob.mass=1,-2,-3", "-o", str(bad),
+                 "--scheduler", dask_cluster]) == 1
+    err = capsys.readouterr().err
+    assert "[bodies.bob.mass]" in err and "sweep point bodies.bob.mass=-2" in err, err
+    assert not list(bad.glob("point-*")) if bad.exists() else True
