@@ -103,11 +103,18 @@ def _task_figures(runs, wall: float, workers: int) -> dict:
     tasks = runs.tasks
     cpu = [t.cpu_time for t in tasks]
     occ = occupancy(tasks, workers)
+    per_worker: dict[str, float] = {}
+    for t in tasks:
+        per_worker[t.worker] = per_worker.get(t.worker, 0.0) + t.cpu_time
     return {"tasks": len(tasks), "task_cpu_sum_s": sum(cpu), "task_cpu_median_s": statistics.median(cpu),
             "task_cpu_max_s": max(cpu), "task_wall_sum_s": sum(t.wall_time for t in tasks),
             "workers_busy": occ["busy"], "task_cpu_share": occ["cpu_share"],
             # the work done per second of wall against what the workers could do: 1 = perfect
-            "efficiency": sum(cpu) / (wall * workers), "cpu_speedup": sum(cpu) / wall}
+            "efficiency": sum(cpu) / (wall * workers), "cpu_speedup": sum(cpu) / wall,
+            # the speed-up if every worker had a core to itself: all the CPU over the busiest worker's
+            # CPU, divided by how busy the workers were (idle gaps between tasks count against it)
+            "worker_cpu_s": sorted(per_worker.values()),
+            "core_each_speedup": sum(cpu) / max(per_worker.values()) * occ["busy"]}
 
 
 def sweep_bench(workers: int, out: Path, t_end: float) -> dict:
@@ -185,14 +192,17 @@ def _pairs(name: str, bench, repeat: int) -> dict:
         one, two = pair
         print(f"{name}: wall {one['wall_s']:.1f} s -> {two['wall_s']:.1f} s ({one['wall_s'] / two['wall_s']:.2f}); "
               f"efficiency {one['efficiency']:.2f} / {two['efficiency']:.2f}, workers busy {two['workers_busy']:.2f}, "
-              f"task CPU median {two['task_cpu_median_s']:.3g} s; load {one['load_before']:.1f}-{two['load_after']:.1f}",
+              f"task CPU median {two['task_cpu_median_s']:.3g} s, per worker {two['worker_cpu_s']} s "
+              f"(speed-up with a core each {two['core_each_speedup']:.2f}); "
+              f"load {one['load_before']:.1f}-{two['load_after']:.1f}",
               flush=True)
     ones, twos = rows[0::2], rows[1::2]
     return {"runs": rows,
             "wall_speedup_median": statistics.median(a["wall_s"] / b["wall_s"] for a, b in zip(ones, twos)),
             "cpu_speedup_median": statistics.median(b["cpu_speedup"] for b in twos),
             "efficiency_median": statistics.median(b["efficiency"] for b in twos),
-            "workers_busy_median": statistics.median(b["workers_busy"] for b in twos)}
+            "workers_busy_median": statistics.median(b["workers_busy"] for b in twos),
+            "core_each_speedup_median": statistics.median(b["core_each_speedup"] for b in twos)}
 
 
 def main(argv=None) -> int:
@@ -223,7 +233,8 @@ def main(argv=None) -> int:
             r = res[k]
             print(f"{k}: median of {args.repeat} pairs: wall speed-up {r['wall_speedup_median']:.2f}, "
                   f"task CPU / wall with 2 workers {r['cpu_speedup_median']:.2f} (efficiency "
-                  f"{r['efficiency_median']:.2f}), workers busy {r['workers_busy_median']:.2f}")
+                  f"{r['efficiency_median']:.2f}), workers busy {r['workers_busy_median']:.2f}, "
+                  f"speed-up with a core per worker {r['core_each_speedup_median']:.2f}")
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(res, indent=1))
