@@ -97,8 +97,39 @@ class TimeFunction(abc.ABC):
         return self.value(t)
 
 
+class _Steady(TimeFunction):
+    """A function constant between its jumps: both derivatives 0 (subclasses give ``value``)."""
+
+    def derivative(self, t):
+        return _like(t, 0.0)
+
+    def second_derivative(self, t):
+        return _like(t, 0.0)
+
+
+@dataclass(frozen=True, eq=False)
+class _Points(TimeFunction):
+    """A function given at points (a table, a hold).
+
+    Parameters
+    ----------
+    time
+        Strictly increasing times [s], at least ``_LEAST``.
+    values
+        One value per time.
+    """
+
+    time: np.ndarray
+    values: np.ndarray
+    _KIND = "table"  # the name in messages
+    _LEAST = 2  # the fewest points
+
+    def __post_init__(self):
+        _points(self, self._KIND, self._LEAST)
+
+
 @dataclass(frozen=True)
-class Constant(TimeFunction):
+class Constant(_Steady):
     """f = value."""
 
     level: float
@@ -108,12 +139,6 @@ class Constant(TimeFunction):
 
     def value(self, t):
         return _like(t, self.level)
-
-    def derivative(self, t):
-        return _like(t, 0.0)
-
-    def second_derivative(self, t):
-        return _like(t, 0.0)
 
 
 @dataclass(frozen=True)
@@ -138,7 +163,17 @@ class Ramp(TimeFunction):
 
 @dataclass(frozen=True)
 class Harmonic(TimeFunction):
-    """f = offset + amplitude * sin(2 pi frequency t + phase); frequency [Hz], phase [rad]."""
+    """f = offset + amplitude * sin(2 pi frequency t + phase).
+
+    Parameters
+    ----------
+    amplitude, offset
+        In the unit of the quantity driven or loaded (rad, m, N, N m).
+    frequency
+        [Hz].
+    phase
+        [rad] at t = 0.
+    """
 
     amplitude: float
     frequency: float
@@ -162,8 +197,7 @@ class Harmonic(TimeFunction):
         return _like(t, -self.amplitude * self._omega**2 * np.sin(arg))
 
 
-@dataclass(frozen=True, eq=False)
-class Table(TimeFunction):
+class Table(_Points):
     """Natural cubic spline through (time, values), linear beyond the ends (C2 everywhere).
 
     Parameters
@@ -174,12 +208,9 @@ class Table(TimeFunction):
         Values at those times, same length.
     """
 
-    time: np.ndarray
-    values: np.ndarray
-
     def __post_init__(self):
-        x, y = _points(self, "table", 2)
-        object.__setattr__(self, "_m", _natural_spline_moments(x, y))
+        super().__post_init__()
+        object.__setattr__(self, "_m", _natural_spline_moments(self.time, self.values))
 
     def _segments(self, tt):
         x = self.time
@@ -281,48 +312,50 @@ def _blend(tau):
     return s, ds, dds
 
 
-def _check_ramp_time(ramp_time: float) -> float:
-    ramp_time = float(ramp_time)
-    if not (np.isfinite(ramp_time) and ramp_time > 0.0):
-        raise ValueError(f"ramp_time must be positive, got {ramp_time!r}")
-    return ramp_time
+class _Blended(TimeFunction):
+    """A function of the quintic blend over ``tau = (t - t0) / ramp_time`` (fields ``t0``
+    [s] and ``ramp_time`` [s], checked positive at construction)."""
+
+    def __post_init__(self):
+        ramp_time = float(self.ramp_time)
+        if not (np.isfinite(ramp_time) and ramp_time > 0.0):
+            raise ValueError(f"ramp_time must be positive, got {ramp_time!r}")
+        object.__setattr__(self, "ramp_time", ramp_time)
+
+    def _blend_at(self, t):
+        """s, ds/dtau, d2s/dtau2 of the blend at time(s) ``t`` [s]."""
+        return _blend((_as_time(t) - self.t0) / self.ramp_time)
 
 
 @dataclass(frozen=True)
-class SmoothStep(TimeFunction):
+class SmoothStep(_Blended):
     """f = value * s((t - t0) / ramp_time) with the quintic blend s (C2)."""
 
     level: float
     ramp_time: float
     t0: float = 0.0
 
-    def __post_init__(self):
-        object.__setattr__(self, "ramp_time", _check_ramp_time(self.ramp_time))
-
     def value(self, t):
-        s, _, _ = _blend((_as_time(t) - self.t0) / self.ramp_time)
+        s, _, _ = self._blend_at(t)
         return _like(t, self.level * s)
 
     def derivative(self, t):
-        _, ds, _ = _blend((_as_time(t) - self.t0) / self.ramp_time)
+        _, ds, _ = self._blend_at(t)
         return _like(t, self.level * ds / self.ramp_time)
 
     def second_derivative(self, t):
-        _, _, dds = _blend((_as_time(t) - self.t0) / self.ramp_time)
+        _, _, dds = self._blend_at(t)
         return _like(t, self.level * dds / self.ramp_time**2)
 
 
 @dataclass(frozen=True)
-class SmoothStart(TimeFunction):
+class SmoothStart(_Blended):
     """Position drive whose speed rises as ``speed * s(tau)`` over ``ramp_time`` (see module doc)."""
 
     speed: float
     ramp_time: float
     position: float = 0.0
     t0: float = 0.0
-
-    def __post_init__(self):
-        object.__setattr__(self, "ramp_time", _check_ramp_time(self.ramp_time))
 
     def value(self, t):
         tt = _as_time(t)
@@ -333,11 +366,11 @@ class SmoothStart(TimeFunction):
         return _like(t, self.position + self.speed * (during + after))
 
     def derivative(self, t):
-        s, _, _ = _blend((_as_time(t) - self.t0) / self.ramp_time)
+        s, _, _ = self._blend_at(t)
         return _like(t, self.speed * s)
 
     def second_derivative(self, t):
-        _, ds, _ = _blend((_as_time(t) - self.t0) / self.ramp_time)
+        _, ds, _ = self._blend_at(t)
         return _like(t, self.speed * ds / self.ramp_time)
 
 
@@ -358,8 +391,7 @@ class ConstantSpeed(TimeFunction):
         return _like(t, 0.0)
 
 
-@dataclass(frozen=True, eq=False)
-class Hold(TimeFunction):
+class Hold(_Points, _Steady):
     """Piecewise constant: ``values[i]`` over ``(time[i], time[i+1]]`` (see module doc).
 
     Parameters
@@ -370,11 +402,8 @@ class Hold(TimeFunction):
         One value per break time.
     """
 
-    time: np.ndarray
-    values: np.ndarray
-
-    def __post_init__(self):
-        _points(self, "hold", 1)
+    _KIND = "hold"
+    _LEAST = 1
 
     def jumps_at(self, t: float, tol: float) -> bool:
         """Whether a break time within ``tol`` of ``t`` changes the value."""
@@ -386,14 +415,8 @@ class Hold(TimeFunction):
         i = np.clip(np.searchsorted(self.time, _as_time(t), side="left") - 1, 0, self.time.size - 1)
         return _like(t, self.values[i])
 
-    def derivative(self, t):
-        return _like(t, 0.0)
 
-    def second_derivative(self, t):
-        return _like(t, 0.0)
-
-
-class Input(TimeFunction):
+class Input(_Steady):
     """An external input ``name``: the value last :meth:`set`, ``default`` before (module doc)."""
 
     def __init__(self, name: str, default: float = 0.0):
@@ -416,12 +439,6 @@ class Input(TimeFunction):
 
     def value(self, t):
         return _like(t, self.current)
-
-    def derivative(self, t):
-        return _like(t, 0.0)
-
-    def second_derivative(self, t):
-        return _like(t, 0.0)
 
     def __repr__(self) -> str:
         return f"Input(name={self.name!r}, default={self.default!r})"

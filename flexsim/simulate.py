@@ -25,7 +25,7 @@ from flexsim.errors import FlexsimError, SimulationError
 
 from .monitor import MONITOR_MAX_SKIP, StabilityMonitor  # noqa: F401  (re-exported)
 from .settings import RunSettings, run_settings_of
-from .solvers.base import get_integrator
+from .solvers.base import RunCounters, get_integrator
 from .solvers.initial import (assemble_positions, assemble_velocities, check_redundant_rows,
                               elastic_locking_rows, report_redundant_rows, static_equilibrium,
                               unmet_initial_values)
@@ -34,8 +34,9 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class RunStats:
-    """Outcome and cost of a run.
+class RunStats(RunCounters):
+    """Outcome and cost of a run: the integrator's counters (:class:`RunCounters`) with the
+    outcome.
 
     Attributes
     ----------
@@ -69,14 +70,6 @@ class RunStats:
     status: str
     message: str
     t_reached: float
-    steps: int = 0
-    rejected_steps: int = 0
-    newton_iterations: int = 0
-    jacobian_evaluations: int = 0
-    function_evaluations: int = 0
-    events: int = 0
-    max_position_drift: float = 0.0
-    max_velocity_drift: float = 0.0
     cpu_time: float = 0.0
     integrator: str = ""
     dropped_constraints: tuple[str, ...] = ()
@@ -205,7 +198,7 @@ def simulate(system, settings, on_output=None, progress=None) -> RunStats:
 
 def _stats(integ, monitor, dropped, name, cpu0, status, message, t) -> RunStats:
     cnt = integ.counters if integ is not None else None
-    kw = {} if cnt is None else dataclasses.asdict(cnt)  # Counters' fields are RunStats' counters
+    kw = {} if cnt is None else dataclasses.asdict(cnt)  # RunCounters' fields
     return RunStats(status=status, message=message, t_reached=float(t),
                     cpu_time=time.process_time() - cpu0, integrator=name,
                     dropped_constraints=dropped,

@@ -98,9 +98,13 @@ def available() -> list[str]:
 SolverSettings = RunSettings
 
 
-@dataclass
-class Counters:
-    """Mutable run counters (frozen into ``flexsim.simulate.RunStats`` at the end)."""
+@dataclass(frozen=True, kw_only=True)
+class RunCounters:
+    """The counters of a run: the one declaration of these fields.
+
+    :class:`flexsim.simulate.RunStats` extends it (frozen, with the outcome); a running
+    integrator increments a :class:`Counters`, the same record made mutable.
+    """
 
     steps: int = 0
     rejected_steps: int = 0
@@ -111,6 +115,15 @@ class Counters:
     events: int = 0
     max_position_drift: float = 0.0
     max_velocity_drift: float = 0.0
+
+
+class Counters(RunCounters):
+    """:class:`RunCounters` that a running integrator updates in place (the same fields,
+    mutable; ``dataclasses.asdict`` of it gives ``flexsim.simulate.RunStats``' counters)."""
+
+    __setattr__ = object.__setattr__
+    __delattr__ = object.__delattr__
+    __hash__ = None  # mutable: not hashable
 
 
 class Integrator(abc.ABC):
