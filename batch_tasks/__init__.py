@@ -1,7 +1,8 @@
 """Independent tasks on one process, a local Dask cluster or a running one (``docs/distributed.md``).
 
 Shared by ``flexsim`` (studies, sweeps) and ``fembs`` (batch reductions): it imports
-neither, and Dask only when a cluster is used. :func:`run_tasks` maps a pure function of
+neither (but ``flexsim.machine``, the standard-library machine description), and Dask only
+when a cluster is used. :func:`run_tasks` maps a pure function of
 picklable inputs over a list; :class:`Parallel` says where (``workers=1``: in this
 process, ``workers=N``: a ``LocalCluster`` of N single-threaded worker processes,
 ``scheduler=ADDRESS``: a running cluster).

@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import logging
 import os
-import platform
 import socket
 import sys
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Callable, Sequence
+
+from flexsim.machine import cpu_model  # the one home of the machine description (stdlib only)
 
 from .errors import TaskError
 
@@ -31,18 +31,6 @@ log = logging.getLogger("batch_tasks")
 
 #: Seconds to wait for a scheduler given by address before giving up.
 CONNECT_TIMEOUT = 30.0
-
-
-def cpu_model() -> str:
-    """The CPU's model name (``/proc/cpuinfo``), else what :mod:`platform` knows."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return cpu
 
 
 def machine_name() -> str:
