@@ -85,19 +85,13 @@ def summary(result, t_end: float) -> str:
 
 @contextlib.contextmanager
 def stop_on_signals():
-    """SIGINT and SIGTERM end the run the same way: a :class:`flexsim.api.StopSignal` (a
-    KeyboardInterrupt naming the signal), so the results are kept and closed as interrupted."""
-    from flexsim.api import StopSignal
+    """SIGINT and SIGTERM end the run the same way: at its next output sample, a
+    :class:`flexsim.stop.StopSignal` (a KeyboardInterrupt naming the signal), so the results
+    are kept and closed as interrupted (a second signal, or one outside the run: at once)."""
+    from flexsim.stop import stop_at_samples
 
-    def stop(signum, frame):
-        raise StopSignal(signum)
-
-    saved = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with stop_at_samples((signal.SIGINT, signal.SIGTERM)):
         yield
-    finally:
-        for s, handler in saved.items():
-            signal.signal(s, handler)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -20,6 +20,7 @@ from typing import Any, Callable
 
 from flexsim.errors import FlexsimError, ModelFileError, SimulationError
 from flexsim.model.spec import ModelSpec
+from flexsim.stop import StopSignal  # noqa: F401  (re-exported: what a signal ends a run with)
 
 log = logging.getLogger(__name__)
 
@@ -370,18 +371,8 @@ class Model:
 
             writer.set_settings(run_settings_of(settings))
         try:
-            try:
+            with _ctrl_c_at_samples():
                 stats = simulate(system, settings, writer.append, progress=progress)
-            except (SimulationError, KeyboardInterrupt):
-                raise
-            except Exception as exc:
-                # A signal handler's StopSignal raised while numba's C code was running (e.g.
-                # unpickling a kernel's result) comes out wrapped in a SystemError: it is
-                # still the interrupt, and ends the run as one.
-                interrupt = _interrupt_in_chain(exc)
-                if interrupt is None:
-                    raise
-                raise interrupt from None
         except SimulationError as exc:
             t = exc.time if exc.time is not None else writer.t_last
             message = str(exc)
@@ -419,39 +410,22 @@ class Model:
                          memory=_memory(writer), samples=writer.samples)
 
 
-def _interrupt_in_chain(exc: BaseException) -> KeyboardInterrupt | None:
-    """The KeyboardInterrupt (a StopSignal of SIGINT/SIGTERM) among the causes and contexts
-    of ``exc``, or None."""
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        seen.add(id(exc))
-        if isinstance(exc, KeyboardInterrupt):
-            return exc
-        exc = exc.__cause__ or exc.__context__
-    return None
+def _ctrl_c_at_samples():
+    """Ctrl-C ends a run at its next output sample (:mod:`flexsim.stop`) when Python's
+    default SIGINT handler is in place (a script); a handler of the caller's is kept."""
+    import contextlib
+    import signal
+
+    from flexsim.stop import stop_at_samples
+
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        return stop_at_samples((signal.SIGINT,))
+    return contextlib.nullcontext()
 
 
 def _memory(writer):
     """The in-memory results of a :class:`~flexsim.memory_results.MemoryWriter`, else None."""
     return getattr(writer, "results", None)
-
-
-class StopSignal(KeyboardInterrupt):
-    """Raised by a signal handler (``flexsim run`` installs one for SIGINT and SIGTERM) so
-    that a run ends as on Ctrl-C: results kept, ``status = "interrupted"``.
-
-    Parameters
-    ----------
-    signum
-        The signal number.
-    """
-
-    def __init__(self, signum: int):
-        import signal
-
-        self.signum = int(signum)
-        self.signal_name = signal.Signals(signum).name
-        super().__init__(self.signal_name)
 
 
 class RunInterrupted(KeyboardInterrupt):

@@ -9,7 +9,9 @@ a dict keyed by results paths (``"bodies/<name>/position"``, ``"joints/<j>/posit
 t = 0 and at every output step. A failing run never raises: it returns a RunStats with
 ``status = "failed"``, the time reached and the reason; everything recorded before
 stays recorded. An interrupt (:class:`KeyboardInterrupt`) is re-raised with the
-statistics so far (``status = "interrupted"``) attached as its ``stats`` attribute.
+statistics so far (``status = "interrupted"``) attached as its ``stats`` attribute; a
+signal handler of :mod:`flexsim.stop` asks for one, which the loop raises after the next
+output sample it handed on (:class:`flexsim.stop.StopSignal`), never inside compiled code.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from flexsim.errors import FlexsimError, SimulationError
 from .monitor import MONITOR_MAX_SKIP, StabilityMonitor  # noqa: F401  (re-exported)
 from .settings import RunSettings, run_settings_of
 from .solvers.base import RunCounters, get_integrator
+from .stop import check_stop, polling
 from .solvers.initial import (assemble_positions, assemble_velocities, check_redundant_rows,
                               elastic_locking_rows, report_redundant_rows, static_equilibrium,
                               unmet_initial_values)
@@ -134,7 +137,11 @@ def simulate(system, settings, on_output=None, progress=None) -> RunStats:
     progress
         Optional ``progress(t, t_end)`` called at every output time.
     """
-    settings = run_settings_of(settings)
+    with polling():
+        return _simulate(system, run_settings_of(settings), on_output, progress)
+
+
+def _simulate(system, settings, on_output, progress) -> RunStats:
     opts = dict(settings.options)
     try:
         system.warm_up(dense_output=bool(opts.get("dense_output", False)))
@@ -165,6 +172,7 @@ def simulate(system, settings, on_output=None, progress=None) -> RunStats:
             monitor.check(t, c, u, lam)
         if progress is not None:
             progress(t, t_end)
+        check_stop()  # a signal's stop request ends the run here, this sample kept
 
     integ = None
     monitor = None

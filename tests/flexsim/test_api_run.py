@@ -152,48 +152,32 @@ def test_results_record_the_settings_the_run_used_and_the_machine(fake, tmp_path
     assert "t_end = 0.05" in rows["settings of the run"] and "tolerance = 1e-08" in rows["settings of the run"]
 
 
-def test_a_signal_wrapped_by_compiled_code_still_ends_the_run_as_interrupted(fake, tmp_path, monkeypatch):
-    """SIGTERM's StopSignal raised while numba's C code runs (unpickling a kernel's result)
-    comes out as a SystemError caused by it: the run must end as interrupted with its
-    samples kept, as for the bare StopSignal (was: a traceback, status 'failed')."""
-    import signal as signal_module
+def test_a_signal_ends_the_real_run_at_the_next_output_sample(tmp_path, monkeypatch):
+    """The handler only records the request; the run loop ends the run at the sample after
+    it, as interrupted, with every sample up to that one in the file (the real simulator:
+    the signal may arrive while compiled code runs, which then must not see it)."""
+    import os
+    import signal
 
-    from flexsim.api import RunInterrupted, StopSignal
+    from flexsim.api import RunInterrupted
 
-    inner = fake.simulate
+    # a script's Ctrl-C: Model.run defers Python's default SIGINT handler to the samples
+    monkeypatch.setattr(signal, "getsignal", lambda s: signal.default_int_handler)
+    sent = []
 
-    def wrapped(system, settings, on_output, progress=None):
-        def on_out(t, rec):
-            on_output(t, rec)
-            if t >= 0.02:
-                try:
-                    raise StopSignal(signal_module.SIGTERM)
-                except StopSignal as stop:
-                    raise SystemError("<function _numba_unpickle> returned a result with an "
-                                      "exception set") from stop
-        return inner(system, settings, on_out, progress)
+    def progress(t, t_end):
+        if t >= 0.02 and not sent:
+            sent.append(t)
+            os.kill(os.getpid(), signal.SIGINT)  # handled now: inside the loop, between samples
 
-    monkeypatch.setattr(fake, "simulate", wrapped)
-    import sys
-
-    monkeypatch.setattr(sys.modules["flexsim.simulate"], "simulate", wrapped)
-    model = flexsim.load(pendulum_model(tmp_path, t_end=0.1))
+    model = flexsim.load(pendulum_model(tmp_path, t_end=3.0, plot=False))
     with pytest.raises(RunInterrupted) as info:
-        model.run(plot=False)
+        model.run(progress=progress)
     result = info.value.result
-    assert result.status == "interrupted" and "SIGTERM" in result.message and result.samples >= 2
+    assert result.status == "interrupted" and "SIGINT" in result.message
     res = flexsim.read_results(result.results_path)
-    assert res.stats.status == "interrupted" and res.time[-1] == pytest.approx(result.t_reached)
-
-
-def test_interrupt_in_chain():
-    from flexsim.api import _interrupt_in_chain
-
-    try:
-        try:
-            raise KeyboardInterrupt("stop")
-        except KeyboardInterrupt as k:
-            raise SystemError("wrapped") from k
-    except SystemError as exc:
-        assert isinstance(_interrupt_in_chain(exc), KeyboardInterrupt)
-    assert _interrupt_in_chain(ValueError("plain")) is None
+    assert res.stats.status == "interrupted" and res.stats.steps > 0
+    # ended at the sample during which the signal came, that sample kept (2 ms output step)
+    assert res.time[-1] == pytest.approx(sent[0], abs=1e-12)
+    assert result.t_reached == pytest.approx(sent[0], abs=1e-12)
+    assert result.samples == res.time.size == round(sent[0] / 2e-3) + 1
