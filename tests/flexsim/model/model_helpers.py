@@ -1,4 +1,5 @@
-"""Helpers of the model-file tests: model text in a temporary directory, a small SID file.
+"""Helpers of the model-file tests: model texts (a pendulum, a beam blade) in a temporary
+directory, a small SID file.
 
 Not a conftest.py: several test directories import helpers by module name, and
 two modules both called ``conftest`` would shadow each other.
@@ -35,6 +36,19 @@ PENDULUM = textwrap.dedent("""\
     body2 = "bob"
     frame2 = "pivot"
     axis = [0.0, 0.0, 1.0]
+    """)
+
+
+#: A valid 1 m steel blade (beam body) alone; tests append keys to its body table (the text
+#: ends inside ``[bodies.blade]``) or replace a line.
+BLADE = textwrap.dedent("""\
+    [simulation]
+    t_end = 1.0
+    [bodies.blade]
+    type = "beam"
+    length = 1.0
+    material = "steel"
+    section = { type = "rectangle", width = 0.02, height = 0.01 }
     """)
 
 

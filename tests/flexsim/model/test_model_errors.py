@@ -6,7 +6,7 @@ import logging
 
 import numpy as np
 import pytest
-from model_helpers import PENDULUM, error_pattern, sid_file, write_model  # noqa: F401 (fixtures)
+from model_helpers import BLADE, PENDULUM, error_pattern, sid_file, write_model  # noqa: F401 (fixtures)
 
 from flexsim.errors import ModelFileError
 from flexsim.model import load_model
@@ -186,47 +186,23 @@ def test_frame_clashes_with_node(write_model, sid_file):
 
 
 def test_beam_errors_name_the_key(write_model):
-    text = """
-    [simulation]
-    t_end = 1.0
-    [bodies.blade]
-    type = "beam"
-    length = -1.0
-    material = "steel"
-    section = { type = "rectangle", width = 0.02, height = 0.01 }
-    """
-    check(write_model, text, "bodies.blade.length", "positive")
+    check(write_model, BLADE.replace("length = 1.0", "length = -1.0"), "bodies.blade.length", "positive")
 
 
 # ------------------------------------------------------------ joints
-def test_joint_unknown_body_suggests(write_model):
-    check(write_model, PENDULUM.replace('body2 = "bob"', 'body2 = "bobb"'), "joints.pin.body2",
-          "no body 'bobb'; did you mean 'bob'")
-
-
-def test_joint_unknown_frame_suggests(write_model):
-    check(write_model, PENDULUM.replace('frame2 = "pivot"', 'frame2 = "pivt"'), "joints.pin.frame2",
-          "body 'bob' has no frame 'pivt'; did you mean 'pivot'")
-
-
-def test_joint_unknown_world_frame(write_model):
-    check(write_model, PENDULUM.replace('frame1 = "origin"', 'frame1 = "hub"'), "joints.pin.frame1",
-          "body 'world' has no frame 'hub'")
-
-
-def test_joint_type_suggests(write_model):
-    check(write_model, PENDULUM.replace('type = "revolute"', 'type = "revolut"'), "joints.pin.type",
-          "did you mean 'revolute'")
-
-
-def test_joint_same_body(write_model):
-    check(write_model, PENDULUM.replace('body1 = "world"', 'body1 = "bob"'), "joints.pin.body2",
-          "two different bodies")
-
-
-def test_zero_axis_rejected(write_model):
-    check(write_model, PENDULUM.replace("axis = [0.0, 0.0, 1.0]", "axis = [0.0, 0.0, 0.0]"),
-          "joints.pin.axis", "non-zero direction")
+@pytest.mark.parametrize("line, wrong, key, fragment", [
+    ('body2 = "bob"', 'body2 = "bobb"', "joints.pin.body2", "no body 'bobb'; did you mean 'bob'"),
+    ('frame2 = "pivot"', 'frame2 = "pivt"', "joints.pin.frame2",
+     "body 'bob' has no frame 'pivt'; did you mean 'pivot'"),
+    ('frame1 = "origin"', 'frame1 = "hub"', "joints.pin.frame1", "body 'world' has no frame 'hub'"),
+    ('type = "revolute"', 'type = "revolut"', "joints.pin.type", "did you mean 'revolute'"),
+    ('body1 = "world"', 'body1 = "bob"', "joints.pin.body2", "two different bodies"),
+    ("axis = [0.0, 0.0, 1.0]", "axis = [0.0, 0.0, 0.0]", "joints.pin.axis", "non-zero direction"),
+], ids=["unknown body suggests", "unknown frame suggests", "unknown world frame", "type suggests",
+        "same body", "zero axis"])
+def test_joint_errors_name_the_key(write_model, line, wrong, key, fragment):
+    assert PENDULUM.count(line) == 1  # the one line the case changes
+    check(write_model, PENDULUM.replace(line, wrong), key, fragment)
 
 
 def test_non_unit_axis_normalized_with_warning(write_model, caplog):
@@ -364,17 +340,7 @@ def test_load_signal_needs_a_component(write_model):
 
 
 def test_beam_initial_velocity_rejected(write_model):
-    text = """
-    [simulation]
-    t_end = 1.0
-    [bodies.blade]
-    type = "beam"
-    length = 1.0
-    material = "steel"
-    section = { type = "rectangle", width = 0.02, height = 0.01 }
-    velocity = [1, 0, 0]
-    """
-    check(write_model, text, "bodies.blade.velocity", "no initial velocity keys")
+    check(write_model, BLADE + "velocity = [1, 0, 0]\n", "bodies.blade.velocity", "no initial velocity keys")
 
 
 # ------------------------------------------------------- screw and planar joints

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from model_helpers import PENDULUM, point_mass_sid, sid_file, write_model  # noqa: F401 (fixtures)
+from model_helpers import BLADE, PENDULUM, point_mass_sid, sid_file, write_model  # noqa: F401 (fixtures)
 
 from flexsim import functions as tf
 from flexsim.model import load_model
@@ -102,14 +102,7 @@ def test_modal_body_all_modes_default(write_model, sid_file):
 
 
 def test_beam_body(write_model):
-    text = """
-    [simulation]
-    t_end = 1.0
-    [bodies.blade]
-    type = "beam"
-    length = 1.0
-    material = "steel"
-    section = { type = "rectangle", width = 0.02, height = 0.01 }
+    text = BLADE + """
     modes = { bending_xz = [1, 2] }
     xsi = [0.5]
     position = [0, 0, 1]

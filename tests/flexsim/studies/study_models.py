@@ -48,22 +48,28 @@ def kane_crossing_time(speed: float = KANE_OMEGA, ramp_time: float = KANE_RAMP) 
     return brentq(excess, 0.0, ramp_time, xtol=1e-12)
 
 
-def _write(directory: Path, name: str, text: str) -> Path:
+def _toml(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return f'"{value}"' if isinstance(value, str) else repr(value)
+
+
+def _write(directory: Path, name: str, simulation: dict, text: str) -> Path:
+    """``name`` in ``directory``: a gen-alpha ``[simulation]`` table of the ``simulation`` keys,
+    then the (dedented) ``text``."""
+    settings = {"integrator": "gen-alpha", **simulation}
+    head = "[simulation]\n" + "".join(f"{k} = {_toml(v)}\n" for k, v in settings.items())
     path = Path(directory) / name
-    path.write_text(textwrap.dedent(text))
+    path.write_text(head + "\n" + textwrap.dedent(text))
     return path
 
 
 def pendulum(directory: Path, *, t_end: float = 1.0, output_step: float = 0.05) -> Path:
-    return _write(directory, "pendulum.toml", f"""\
-        [simulation]
-        t_end = {t_end}
-        integrator = "gen-alpha"
-        tolerance = 1e-6
-        step = 1e-2
-        output_step = {output_step}
-        gravity = [0.0, -9.81, 0.0]
-
+    simulation = {"t_end": t_end, "tolerance": 1e-6, "step": 1e-2, "output_step": output_step,
+                  "gravity": [0.0, -9.81, 0.0]}
+    return _write(directory, "pendulum.toml", simulation, f"""\
         [bodies.bob]
         type = "rigid"
         mass = 1.0
@@ -86,15 +92,9 @@ def pendulum(directory: Path, *, t_end: float = 1.0, output_step: float = 0.05) 
 
 def slider_crank(directory: Path, *, t_end: float = 1.0, output_step: float = 0.02) -> Path:
     """Rigid crank 0.1 m (driven at 2 pi rad/s), conrod 0.3 m, slider on x; gravity along -z."""
-    return _write(directory, "crank.toml", f"""\
-        [simulation]
-        t_end = {t_end}
-        integrator = "gen-alpha"
-        tolerance = 1e-6
-        step = 1e-3
-        output_step = {output_step}
-        gravity = [0.0, 0.0, -9.81]
-
+    simulation = {"t_end": t_end, "tolerance": 1e-6, "step": 1e-3, "output_step": output_step,
+                  "gravity": [0.0, 0.0, -9.81]}
+    return _write(directory, "crank.toml", simulation, f"""\
         [bodies.crank]
         type = "rigid"
         mass = 0.5
@@ -150,15 +150,9 @@ def slider_crank(directory: Path, *, t_end: float = 1.0, output_step: float = 0.
 
 def stiff_beam_pendulum(directory: Path, *, t_end: float = 0.1, output_step: float = 0.01) -> Path:
     """The beam hangs on a revolute joint (z) at its clamped end, released horizontal."""
-    return _write(directory, "stiff.toml", f"""\
-        [simulation]
-        t_end = {t_end}
-        integrator = "gen-alpha"
-        tolerance = 1e-5
-        step = 1e-3
-        output_step = {output_step}
-        gravity = [0.0, -9.81, 0.0]
-
+    simulation = {"t_end": t_end, "tolerance": 1e-5, "step": 1e-3, "output_step": output_step,
+                  "gravity": [0.0, -9.81, 0.0]}
+    return _write(directory, "stiff.toml", simulation, f"""\
         [bodies.bar]
         type = "beam"
         length = {STIFF_L}
@@ -185,15 +179,9 @@ def spin_up_beam(directory: Path, *, t_end: float = 8.0, output_step: float = 0.
     """Kane's cantilever on a hub spun up about z with a smooth start to ``speed`` [rad/s]
     (default KANE_OMEGA) over ``ramp_time`` [s]; no gravity."""
     name = "spin2.toml" if second_order else "spin1.toml"
-    return _write(directory, name, f"""\
-        [simulation]
-        t_end = {t_end}
-        integrator = "gen-alpha"
-        tolerance = 1e-5
-        step = 1e-2
-        output_step = {output_step}
-        second_order = {"true" if second_order else "false"}
-
+    simulation = {"t_end": t_end, "tolerance": 1e-5, "step": 1e-2, "output_step": output_step,
+                  "second_order": second_order}
+    return _write(directory, name, simulation, f"""\
         [bodies.beam]
         type = "beam"
         length = {KANE_L}
