@@ -9,13 +9,16 @@ reduce`` SID with its surface mesh, piston) run for ``--t-end`` seconds (default
 
 - the page's size and how much of it is plotly.js;
 - writing the page (wall and CPU seconds of ``write_report``);
-- opening it in headless Chromium, offline (``flexsim.report.browser``): the page's own clock
-  from navigation start to the first screen drawn (the 3D view and the figures near the top,
-  ``<body data-first-ms>``) and to every figure drawn (``data-load-ms``), the
+- opening it in headless Chromium, offline (``flexsim.report.browser``), as opened and with
+  every folded group of figures opened (``#open-all``): the page's own clock from navigation
+  start to the first screen drawn and painted (the figures near the top, ``<body
+  data-first-ms>``) and to every open figure and the 3D view drawn (``data-load-ms``), the
   wall time of the whole Chromium process (start-up included) and its CPU time (the children's
   rusage), each for the report, for a page with plotly.js alone and for an empty page, so the
   start-up and plotly.js's own cost can be told apart;
-- the machine and its load average (the numbers scale with a busy machine).
+- the machine and its load average (the numbers scale with a busy machine);
+- where the report's time goes: the page's timeline (``data-marks``: response end, plotly.js
+  parsed, content parsed, first paint, first screen drawn, the 3D view's set-up and drawing).
 
 With ``--screenshot PATH`` it also writes the screenshot of docs/report.md and the README.
 """
@@ -55,20 +58,24 @@ def run_engine(directory: Path, t_end: float) -> Path:
     return out
 
 
-def measure_loads(html: Path, loads: int) -> dict[str, float]:
-    page_ms, first_ms, wall, cpu = [], [], [], []
+def measure_loads(html: Path, loads: int, fragment: str = "") -> dict[str, float]:
+    page_ms, first_ms, wall, cpu, marks = [], [], [], [], {}
     for _ in range(loads):
         before = children_cpu()
-        res = load_page(html)
+        res = load_page(html, fragment=fragment)
         cpu.append(children_cpu() - before)
         if res.attributes.get("ready") != "1" or res.errors or res.requests:
             raise SystemExit(f"{html}: the page did not load cleanly: {res.attributes} {res.errors} {res.requests}")
         page_ms.append(float(res.attributes.get("load-ms", "nan")))
         first_ms.append(float(res.attributes.get("first-ms", "nan")))
         wall.append(res.wall_time)
+        for item in filter(None, res.attributes.get("marks", "").split(";")):
+            name, _, ms = item.rpartition("=")
+            marks.setdefault(name, []).append(float(ms))
     return {"page_s": statistics.median(page_ms) / 1e3, "first_s": statistics.median(first_ms) / 1e3, "wall_s": statistics.median(wall),
             "cpu_s": statistics.median(cpu), "frames": float(res.attributes.get("frames", 0)),
-            "plots": float(res.attributes.get("plots", 0))}
+            "plots": float(res.attributes.get("plots", 0)),
+            "marks": {k: statistics.median(v) / 1e3 for k, v in marks.items()}}
 
 
 def main(argv=None) -> int:
@@ -90,8 +97,9 @@ def main(argv=None) -> int:
         empty = write_page(tmp / "empty.html", "<!DOCTYPE html>\n<html><body data-ready=\"1\"></body></html>\n")
         plotly_only = write_page(tmp / "plotly.html", page("plotly.js only", "<p>nothing</p>"))
         rows = []
-        for name, path in (("report", html), ("plotly.js alone", plotly_only), ("empty page", empty)):
-            m = measure_loads(path, args.loads)
+        for name, path, fragment in (("report", html, ""), ("report, every group opened", html, "open-all"),
+                                     ("plotly.js alone", plotly_only, ""), ("empty page", empty, "")):
+            m = measure_loads(path, args.loads, fragment)
             rows.append((name, path.stat().st_size / 1e6, m))
         if args.screenshot:
             screenshot(html, args.screenshot)
@@ -110,6 +118,12 @@ def main(argv=None) -> int:
 
     for name, size, m in rows:
         print(f"| {name} | {size:.2f} | {sec(m['first_s'])} | {sec(m['page_s'])} | {m['wall_s']:.2f} | {m['cpu_s']:.2f} |")
+    report = rows[0][2]["marks"]
+    if report:
+        print("\nwhere the report's time goes (page clock, median of the loads):\n")
+        print("| point | page clock [s] |\n|---|---|")
+        for name, s in sorted(report.items(), key=lambda kv: kv[1]):
+            print(f"| {name} | {s:.2f} |")
     return 0
 
 

@@ -130,7 +130,7 @@ def page_requests(netlog: str | Path) -> tuple[str, ...]:
 
 
 def load_page(page: str | Path, *, budget_ms: int = 60000, timeout: float = 240.0,
-              exe: str | None = None) -> PageLoad:
+              exe: str | None = None, fragment: str = "") -> PageLoad:
     """Open ``page`` in headless Chromium, offline, and report what it did.
 
     Parameters
@@ -144,6 +144,9 @@ def load_page(page: str | Path, *, budget_ms: int = 60000, timeout: float = 240.
         Wall-clock limit [s] of the Chromium process.
     exe
         Chromium executable (default: :func:`find_chromium`).
+    fragment
+        Appended to the page's address after ``#`` (a report opens every folded group of
+        figures at ``open-all``).
 
     Raises
     ------
@@ -157,7 +160,7 @@ def load_page(page: str | Path, *, budget_ms: int = 60000, timeout: float = 240.
     with tempfile.TemporaryDirectory(prefix="flexsim-chromium-") as tmp:
         netlog = Path(tmp) / "netlog.json"
         args = _base_args(exe, str(Path(tmp) / "profile"), budget_ms) + [
-            "--enable-logging=stderr", "--log-level=0", f"--log-net-log={netlog}", "--dump-dom", page.as_uri()]
+            "--enable-logging=stderr", "--log-level=0", f"--log-net-log={netlog}", "--dump-dom", page.as_uri() + (f"#{fragment}" if fragment else "")]
         proc, wall = _run(args, timeout)
         if "<body" not in proc.stdout:
             raise BrowserError(f"Chromium printed no DOM for {page} (exit {proc.returncode}): "

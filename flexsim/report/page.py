@@ -5,13 +5,21 @@ is inlined in ``<head>``, data travel in ``<script type="application/json">`` bl
 no element has a ``src`` or ``href`` pointing elsewhere.
 
 A small script placed before plotly.js records every uncaught error and every
-``console.error`` call; once all figures are drawn (the promises of ``Plotly.newPlot``),
-it writes into ``<body>`` the data attributes ``data-ready="1"``, ``data-plots`` (figures
-drawn), ``data-errors`` (errors seen, the texts in ``#flexsim-errors``), ``data-resources``
-(resource requests the browser made, from the Resource Timing API), ``data-first-ms``
-(milliseconds from navigation start to the first screen drawn: the 3D view and the figures
-near the top; the others are drawn one after the other afterwards), ``data-load-ms`` (to
-everything drawn) and whatever the page's own
+``console.error`` call. Figures inside a ``<details class="flexsim-group">`` are drawn when it
+is opened (``#open-all`` in the address opens all); the others at load: those of the first
+screen at once, then the set-ups a page's scripts put in ``flexsimProbe.after`` (after the
+first paint: the 3D view), then the rest. Once those are drawn (the promises of
+``Plotly.newPlot``), it writes into ``<body>`` the data attributes ``data-ready="1"``,
+``data-plots`` (figures drawn), ``data-figures`` (figures in the page), ``data-plot-ranges``
+(each drawn figure's lines' plotted y min and max, ``id:min,max|...;...``), ``data-errors``
+(errors seen, the texts in ``#flexsim-errors``), ``data-resources`` (resource requests the
+browser made, from the Resource Timing API), ``data-first-ms`` (milliseconds from navigation
+start to the first screen drawn and painted: the figures near the top, the 3D view's frame
+and controls; its WebGL scene follows), ``data-load-ms`` (to
+everything drawn), ``data-marks`` (the timeline, ``name=ms;...``: the navigation's response
+end, DOM interactive and content loaded, the first paints, and the page's own
+``performance.mark`` points: plotly.js parsed, content parsed, the 3D view's set-up, first
+screen drawn) and whatever the page's own
 scripts add (the 3D view adds ``data-frames``). A headless browser's ``--dump-dom``
 shows them; ``tests/flexsim/test_report_browser.py`` and ``benchmarks/report.py`` read them.
 """
@@ -35,7 +43,9 @@ log = logging.getLogger(__name__)
 HTML_SIGNATURE = b"<!DOCTYPE html>"
 
 _PROBE = """
-window.flexsimProbe = {errors: [], pending: [], extra: {}};
+window.flexsimProbe = {errors: [], pending: [], after: [], extra: {}, mark: function (name) {
+  if (window.performance && performance.mark) { performance.mark(name); }
+}};
 window.addEventListener('error', function (e) {
   window.flexsimProbe.errors.push(String(e.message || e.type) + ' @' + (e.filename || '') + ':' + (e.lineno || ''));
 }, true);
@@ -54,34 +64,92 @@ window.addEventListener('unhandledrejection', function (e) {
 _FINISH = """
 (function () {
   var probe = window.flexsimProbe;
+  // where the time went: the navigation's milestones, the paints and the page's own marks [ms]
+  function timeline() {
+    var out = [], nav = (performance.getEntriesByType('navigation') || [])[0];
+    if (nav) {
+      out.push(['response end', nav.responseEnd], ['DOM interactive', nav.domInteractive],
+               ['DOM content loaded', nav.domContentLoadedEventEnd]);
+    }
+    (performance.getEntriesByType('paint') || []).forEach(function (e) { out.push([e.name, e.startTime]); });
+    (performance.getEntriesByType('mark') || []).forEach(function (e) { out.push([e.name, e.startTime]); });
+    out.sort(function (a, b) { return a[1] - b[1]; });
+    return out.map(function (e) { return e[0] + '=' + Math.round(e[1]); }).join(';');
+  }
   var blocks = Array.prototype.slice.call(document.querySelectorAll('script.flexsim-figure'));
   var config = {responsive: true, displaylogo: false};
+  var drawn = {};  // figure id -> promise of its drawing (each figure is drawn once)
+  function target(block) { return document.getElementById(block.dataset.target); }
   function draw(block) {
-    var fig = JSON.parse(block.textContent);
-    return Plotly.newPlot(document.getElementById(block.dataset.target), fig.data, fig.layout || {}, config);
+    var id = block.dataset.target;
+    if (!drawn[id]) {
+      var fig = JSON.parse(block.textContent);
+      drawn[id] = Plotly.newPlot(target(block), fig.data, fig.layout || {}, config);
+    }
+    return drawn[id];
   }
-  // the figures on the first screen at once (with the 3D view), the others one by one after
-  var limit = 1.5 * window.innerHeight;
-  var first = blocks.filter(function (b) {
-    return document.getElementById(b.dataset.target).getBoundingClientRect().top < limit;
+  // a group of figures folded away (<details class="flexsim-group">) is drawn when opened;
+  // '#open-all' at the end of the address opens every group (tests, benchmarks)
+  var groups = Array.prototype.slice.call(document.querySelectorAll('details.flexsim-group'));
+  if (window.location.hash === '#open-all') { groups.forEach(function (g) { g.open = true; }); }
+  groups.forEach(function (g) {
+    g.addEventListener('toggle', function () {
+      if (g.open) { blocks.filter(function (b) { return g.contains(target(b)); }).forEach(draw); }
+    });
   });
-  var later = blocks.filter(function (b) { return first.indexOf(b) < 0; });
-  var shown = Promise.all(probe.pending.concat(first.map(draw))).then(function () {
+  function folded(block) {
+    var g = target(block).closest('details');
+    return g !== null && !g.open;
+  }
+  var visible = blocks.filter(function (b) { return !folded(b); });
+  // the figures on the first screen at once; then the page's deferred set-ups (the 3D view, after
+  // the first paint), then the other open figures one by one
+  var first = visible.filter(function (b) { return target(b).getBoundingClientRect().top < window.innerHeight; });
+  var later = visible.filter(function (b) { return first.indexOf(b) < 0; });
+  function painted() {  // once the browser has painted the page (1 s at most)
+    return new Promise(function (ok) {
+      if (!window.PerformanceObserver) { setTimeout(ok, 0); return; }
+      new PerformanceObserver(function (list, observer) { observer.disconnect(); ok(); })
+        .observe({type: 'paint', buffered: true});
+      setTimeout(ok, 1000);
+    });
+  }
+  var shown = Promise.all(probe.pending.concat(first.map(draw))).then(painted).then(function () {
+    probe.mark('first screen drawn');
     document.body.dataset.firstMs = String(Math.round(performance.now()));
+  });
+  var deferred = shown.then(function () {
+    return Promise.all(probe.after.map(function (setUp) { return setUp(); }));
   });
   var all = later.reduce(function (chain, block) {
     return chain.then(function () {
       return new Promise(function (ok) { setTimeout(ok, 0); }).then(function () { return draw(block); });
     });
-  }, shown);
+  }, deferred);
+  // every drawn figure's y range per line, as plotted (after decimation): "id:min,max|min,max;..."
+  function ranges() {
+    return Object.keys(drawn).map(function (id) {
+      var gd = document.getElementById(id);
+      return id + ':' + (gd.calcdata || []).map(function (cd) {
+        var lo = Infinity, hi = -Infinity;
+        cd.forEach(function (p) { if (isFinite(p.y)) { lo = Math.min(lo, p.y); hi = Math.max(hi, p.y); } });
+        return lo + ',' + hi;
+      }).join('|');
+    }).join(';');
+  }
   all.then(function () {
+    return Promise.all(Object.keys(drawn).map(function (id) { return drawn[id]; }));
+  }).then(function () {
     var body = document.body;
-    body.dataset.plots = String(blocks.length);
+    body.dataset.plots = String(Object.keys(drawn).length);
+    body.dataset.figures = String(blocks.length);
+    body.dataset.plotRanges = ranges();
     Object.keys(probe.extra).forEach(function (k) { body.dataset[k] = String(probe.extra[k]); });
     body.dataset.resources = String(performance.getEntriesByType('resource').length);
     body.dataset.errors = String(probe.errors.length);
     document.getElementById('flexsim-errors').textContent = probe.errors.join('\\n');
     body.dataset.loadMs = String(Math.round(performance.now()));
+    body.dataset.marks = timeline();
     body.dataset.ready = '1';
   }, function (err) {
     probe.errors.push('figure failed: ' + String(err));
@@ -207,9 +275,11 @@ def page(title: str, body: str, scripts: Sequence[str] = ()) -> str:
         f"<style>{_STYLE}</style>",
         f"<script>{_PROBE}</script>",
         f"<script>{plotly_js()}</script>",
+        "<script>window.flexsimProbe.mark('plotly.js parsed');</script>",
         "</head><body>",
         body,
         '<pre id="flexsim-errors"></pre>',
+        "<script>window.flexsimProbe.mark('content parsed');</script>",
     ]
     parts += [f"<script>{s}</script>" for s in scripts]
     parts.append(f"<script>{_FINISH}</script>")

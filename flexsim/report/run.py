@@ -29,8 +29,13 @@ from .viewer import VIEWER_JS
 
 log = logging.getLogger(__name__)
 
-#: Largest number of points per plotted line; longer histories keep each bucket's min and max.
-MAX_SAMPLES = 4000
+#: Pixel columns a plot's line is decimated to: a wide screen's plot area (a 1920 px window
+#: less the margins). A longer line keeps, per column, its smallest and largest sample (and
+#: the first and last), so what the screen shows, peaks included, is unchanged.
+PLOT_COLUMNS = 1600
+
+#: Largest number of points per plotted line: two per pixel column and the two ends.
+MAX_SAMPLES = 2 * PLOT_COLUMNS + 2
 
 #: Colours of the columns of one dataset (x, y, z, ...), cycled.
 COLUMN_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
@@ -132,8 +137,9 @@ def _columns(name: str, unit: str, data: np.ndarray, quantity: str = "") -> list
 
 
 def _figure(title: str, time: np.ndarray, series: Sequence[tuple[str, str, np.ndarray]],
-            t_stop: float | None) -> dict[str, Any]:
-    """One figure: a subplot per panel (shared time axis), a line per column, legend to toggle."""
+            t_stop: float | None, max_samples: int = MAX_SAMPLES) -> dict[str, Any]:
+    """One figure: a subplot per panel (shared time axis), a line per column (decimated to
+    ``max_samples`` points), legend to toggle."""
     panels = list(dict.fromkeys(p for _, p, _ in series))
     n = len(panels)
     gap = 0.06 if n > 1 else 0.0
@@ -153,10 +159,11 @@ def _figure(title: str, time: np.ndarray, series: Sequence[tuple[str, str, np.nd
         layout["shapes"] = [{"type": "line", "xref": "x", "yref": "paper", "x0": t_stop, "x1": t_stop,
                              "y0": 0, "y1": 1, "line": {"color": "#d9534f", "dash": "dot"}}]
     for i, (label, name, column) in enumerate(series):
-        idx = decimation_indices(column)
+        idx = decimation_indices(column, max_samples)
         axis = panels.index(name)
+        # time as float32: 6e-8 relative, far below a pixel of any time axis
         traces.append({"type": "scatter", "mode": "lines", "name": esc(label),
-                       "x": typed(time[idx], "float64"), "y": typed(column[idx]),
+                       "x": typed(time[idx]), "y": typed(column[idx]),
                        "yaxis": "y" if axis == 0 else f"y{axis + 1}",
                        "line": {"width": 1.3, "color": COLUMN_COLORS[i % len(COLUMN_COLORS)]}})
     return {"data": traces, "layout": layout}
@@ -342,6 +349,7 @@ def write_report(
     model_path: str | os.PathLike | None = None,
     max_frames: int = MAX_FRAMES,
     frame_bytes: int = FRAME_BYTES,
+    plot_columns: int = PLOT_COLUMNS,
 ) -> ReportResult:
     """Write the HTML report of a results file.
 
@@ -357,6 +365,8 @@ def write_report(
         The model file, if not the one named in the results (moved or renamed).
     max_frames, frame_bytes
         Caps on the 3D animation's frames (:func:`flexsim.report.scene3d.frame_stride`).
+    plot_columns
+        Pixel columns the plots' lines are decimated to (min and max per column, >= 1).
 
     Returns
     -------
@@ -375,6 +385,9 @@ def write_report(
 
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0.0):
         raise FlexsimError(f"deformation scale must be a positive finite number, got {scale!r}")
+    if not (isinstance(plot_columns, int) and plot_columns >= 1):
+        raise FlexsimError(f"plot columns must be a positive integer, got {plot_columns!r}")
+    max_samples = 2 * plot_columns + 2
     results = Path(results)
     problem = results_file_problem(results) if results.is_file() else None
     if problem is not None:
@@ -416,7 +429,8 @@ def write_report(
             'style="width:4em"></label>'
             '<label>deformation scale <input id="flexsim-scale" type="number" min="0" step="any" '
             'style="width:6em"></label></div>'
-            '<div id="flexsim-scene" style="height:560px;border:1px solid #ddd"></div>'
+            '<div id="flexsim-scene" style="height:560px;border:1px solid #ddd">'
+            '<p class="note">The 3D view is set up once the page has opened.</p></div>'
             f'<p class="note">{esc(resampled)}; surfaces: {esc(sources)} (surface = exact mode shapes of the '
             'SID mesh, kelvinlet = interpolated from the SID nodes, as <code>flexsim animate</code>). The '
             'deformation scale multiplies the elastic displacement only.</p>'
@@ -430,7 +444,7 @@ def write_report(
     if groups:
         body.append("<h2>Requested signals</h2>")
         for key, series in groups.items():
-            body.append(figure_block(_figure(key, res.time, series, t_stop), f"plot-{n_plots}",
+            body.append(figure_block(_figure(key, res.time, series, t_stop, max_samples), f"plot-{n_plots}",
                                      260 + 60 * len({p for _, p, _ in series})))
             n_plots += 1
     datasets = _dataset_groups(res, dataset_units(results)) if len(res.time) else \
@@ -441,8 +455,11 @@ def write_report(
             continue
         body.append(f"<h2>{title_kind}</h2>")
         for name, series in entities.items():
-            body.append(figure_block(_figure(f"{kind}.{name}", res.time, series, t_stop), f"plot-{n_plots}",
-                                     240 + 110 * len({p for _, p, _ in series})))
+            # folded: drawn when opened (the page's first screen is not held back by them)
+            body.append(f'<details class="flexsim-group"><summary>{esc(kind)}.{esc(name)}</summary>')
+            body.append(figure_block(_figure(f"{kind}.{name}", res.time, series, t_stop, max_samples),
+                                     f"plot-{n_plots}", 240 + 110 * len({p for _, p, _ in series})))
+            body.append("</details>")
             n_plots += 1
     if not n_plots:
         body.append('<p class="note">The file holds no recorded samples to plot.</p>')

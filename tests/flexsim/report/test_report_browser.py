@@ -17,7 +17,7 @@ import os
 import numpy as np
 import pytest
 from report_helpers import N_SAMPLES, motion
-from report_helpers import decode, scene_data
+from report_helpers import decode, figures, scene_data, typed
 
 import flexsim
 from fembs_py.sid.io import read_sid
@@ -56,12 +56,16 @@ def chromatic_fraction(png, rect) -> float:
 
 def test_report_in_headless_chromium(results, tmp_path, chromium):
     rep = write_report(results, tmp_path / "run.html", scale=10.0)
-    load = load_page(rep.output, exe=chromium)
+    # as opened: the requested signals' 2 figures drawn, the 4 of the folded groups not yet
+    opened = load_page(rep.output, exe=chromium).attributes
+    assert opened.get("ready") == "1" and opened["errors"] == "0", opened
+    assert opened["plots"] == "2" and opened["figures"] == "6" and opened["frames"] == str(N_SAMPLES)
+    load = load_page(rep.output, exe=chromium, fragment="open-all")  # every group opened: all drawn
     a = load.attributes
     assert a.get("ready") == "1", f"the page did not finish drawing: {a}"
     assert load.errors == () and a["errors"] == "0", load.errors
     assert not [c for c in load.console if "Uncaught" in c or "Error" in c], load.console
-    assert a["plots"] == str(rep.n_plots) == "6"
+    assert a["plots"] == a["figures"] == str(rep.n_plots) == "6"
     assert a["frames"] == str(N_SAMPLES)
     assert load.requests == () and a["resources"] == "0", load.requests
 
@@ -85,6 +89,26 @@ def test_report_in_headless_chromium(results, tmp_path, chromium):
     # the bodies cover about 1 % of the 3D view at the initial camera; the legend's three colour
     # swatches (about 16 x 12 px each) are 0.1 % of its 1216 x 562 px: 0.4 % means bodies drawn
     assert chromatic_fraction(png, rect) > 0.004
+
+
+def test_decimated_plots_show_each_line_min_and_max(results, tmp_path, chromium):
+    """Lines decimated to 3 pixel columns (8 of the 21 samples at most) still reach, as the
+    browser plotted them, the smallest and largest value of the whole line: those of the
+    undecimated page's arrays (float32 of the written results, compared exactly)."""
+    full = figures(write_report(results, tmp_path / "full.html").output)
+    rep = write_report(results, tmp_path / "few.html", plot_columns=3)
+    few = figures(rep.output)
+    assert max(len(typed(tr["y"])) for f in few for tr in f["data"]) <= 8 < N_SAMPLES  # decimated
+    a = load_page(rep.output, exe=chromium, fragment="open-all").attributes
+    assert a.get("ready") == "1" and a["errors"] == "0" and a["plots"] == str(len(full)), a
+    drawn = dict(item.split(":", 1) for item in a["plot-ranges"].split(";"))
+    for k, fig in enumerate(full):
+        lines = drawn[f"plot-{k}"].split("|")
+        assert len(lines) == len(fig["data"])
+        for trace, line in zip(fig["data"], lines):
+            y = typed(trace["y"])
+            lo, hi = (float(v) for v in line.split(","))
+            assert (lo, hi) == (float(y.min()), float(y.max())), (trace["name"], lo, hi)
 
 
 def test_probe_sees_errors_and_requests(tmp_path, chromium):
