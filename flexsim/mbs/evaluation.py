@@ -149,15 +149,17 @@ class Evaluation:
     def normal_force(self, name: str) -> float:
         """Reaction force [N] of a joint perpendicular to its axis: of its perp rows (a slide),
         or of its point rows (a pin), as its record's ``friction`` says."""
+        slide, pos, rows = self.s.normal_rows(name)
+        lam = self.lam
+        if lam is not None and len(lam) == self.s.nrows:  # multipliers of every row
+            pos = rows
+        # the rows' multipliers (0 on a dropped row), as _joint_lambda has them
+        vals = [0.0 if k < 0 or lam is None else lam[k] for k in pos]
+        if slide:
+            return float(np.hypot(vals[0], vals[1]))  # the two perp rows of a slide
         j = self.s.joint(name)
-        lam = self._joint_lambda(j)
-        starts = np.cumsum([0] + [p.rows for p in j.kind.primitives])
-        if j.kind.friction == "slide":
-            perp = [starts[k] for k, p in enumerate(j.kind.primitives) if p.kind == "perp"]
-            return float(np.hypot(*lam[perp]))  # the two perp rows of a slide
-        point = next(starts[k] for k, p in enumerate(j.kind.primitives) if p.kind == "point")
         n = self.frame(j.ref1).direction(j.axis, False)[0]
-        F = lam[point:point + 3]
+        F = np.array(vals, dtype=float)
         return float(np.linalg.norm(F - (F @ n) * n))
 
     def apply_forces(self) -> dict:

@@ -317,6 +317,31 @@ class System:
         for j in joints:
             j.accept(j.coordinates(ev.frame(j.ref1), ev.frame(j.ref2), False)[0])
 
+    def normal_rows(self, name: str) -> tuple[bool, tuple[int, ...], tuple[int, ...]]:
+        """``(slide, positions, rows)`` of the rows that carry a joint's normal force
+        (:meth:`Evaluation.normal_force`): the two perp rows of a slide, else the three point
+        rows, as indices into the active multipliers (-1: a dropped row) and into all rows.
+        Kept per joint and set of active rows (friction reads it at every evaluation)."""
+        key = (name, self.active.tobytes())
+        cache = self.__dict__.setdefault("_normal_rows", {})
+        item = cache.get(key)
+        if item is None:
+            j = self.joint(name)
+            i = self.joint_index[name]
+            starts = np.cumsum([0] + [p.rows for p in j.kind.primitives])
+            if j.kind.friction == "slide":
+                rows = [starts[k] for k, p in enumerate(j.kind.primitives) if p.kind == "perp"]
+            else:
+                point = next(starts[k] for k, p in enumerate(j.kind.primitives) if p.kind == "point")
+                rows = [point, point + 1, point + 2]
+            at = np.cumsum(self.active) - 1  # row -> its index among the active rows
+            r0 = int(self.row_start[i])
+            item = (j.kind.friction == "slide",
+                    tuple(int(at[r0 + r]) if self.active[r0 + r] else -1 for r in rows),
+                    tuple(int(r0 + r) for r in rows))
+            cache[key] = item
+        return item
+
     def drift(self, t, c, u) -> tuple[float, float]:
         """``(max |Phi|, max |B u + Phi_t|)`` at a state."""
         phi, B, phit, _ = self.constraints(t, c)

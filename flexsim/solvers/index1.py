@@ -42,6 +42,7 @@ step that found the switch).
 from __future__ import annotations
 
 import logging
+import math
 
 import numpy as np
 
@@ -95,7 +96,19 @@ def _hermite(t0, y0, f0, t1, y1, f1):
 
 
 def quat_to_matrix(p: np.ndarray) -> np.ndarray:
-    """Rotation matrices of quaternions (..., 4) [w, x, y, z] (normalized here)."""
+    """Rotation matrices (nb, 3, 3) of quaternions (nb, 4) [w, x, y, z] (normalized here);
+    one compiled call (:func:`.index1_kernel.rotations`), the arithmetic of
+    :func:`quat_to_matrix_numpy` (bit for bit)."""
+    from .index1_kernel import rotations
+
+    p = np.ascontiguousarray(p, dtype=float)
+    R = np.empty((p.shape[0], 3, 3))
+    rotations(p, R)
+    return R
+
+
+def quat_to_matrix_numpy(p: np.ndarray) -> np.ndarray:
+    """NumPy reference of :func:`quat_to_matrix` (any leading shape)."""
     p = p / np.linalg.norm(p, axis=-1, keepdims=True)
     w, x, y, z = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
     R = np.empty(p.shape[:-1] + (3, 3))
@@ -112,23 +125,27 @@ def quat_to_matrix(p: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """Quaternion [w, x, y, z] of a rotation matrix (Shepperd's method)."""
-    tr = np.trace(R)
-    k = int(np.argmax([tr, R[0, 0], R[1, 1], R[2, 2]]))
+    """Quaternion [w, x, y, z] of a rotation matrix (Shepperd's method; on Python floats,
+    which round as NumPy's scalars do)."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, dtype=float).tolist()
+    tr = r00 + r11 + r22
+    cand = [tr, r00, r11, r22]
+    k = cand.index(max(cand))  # the first largest, as np.argmax
     if k == 0:
-        s = 2.0 * np.sqrt(1.0 + tr)
-        p = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+        s = 2.0 * math.sqrt(1.0 + tr)
+        p = [0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s]
     elif k == 1:
-        s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        p = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        p = [(r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s]
     elif k == 2:
-        s = 2.0 * np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        p = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
+        p = [(r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s]
     else:
-        s = 2.0 * np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        p = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
-    p = np.array(p)
-    return p if p[0] >= 0 else -p
+        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
+        p = [(r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s]
+    if p[0] < 0:
+        p = [-v for v in p]
+    return np.array(p)
 
 
 class Index1Problem:
@@ -154,6 +171,9 @@ class Index1Problem:
         self.lam = np.zeros(system.nc)
         self.passes = None  # to convergence (base.LAMBDA_RTOL)
         self.cnt = counters
+        # the KKT matrix (its lower right block stays zero), quaternions for accelerations()
+        self._kkt = np.zeros((lay.nv + system.nc,) * 2)
+        self._p0 = np.zeros((nb, 4))
 
     def atol(self, weights, tol: float) -> np.ndarray:
         """Absolute tolerances of ``y``: the bodies' (``weights.index1_atol``) and, for the
@@ -178,6 +198,9 @@ class Index1Problem:
         of the last accepted state): force elements that need the multipliers (friction)
         start from those and take fixed-point passes to convergence, so that repeated and
         finite-difference evaluations within a step see the same function."""
+        if not self.s.uses_lambda:
+            out, lam = self._direct(t, c, u, self._p0)
+            return out[self.i_u], lam
         s = self.s
         phi, B, phit, rhs = s.constraints(t, c, u)
         if self.stab == "baumgarte" and phi.size:
@@ -185,6 +208,39 @@ class Index1Problem:
         ud, lam, _ = accelerations_fixed_point(s, t, c, u, B, rhs, self.lam, self.passes)
         self.cnt.function_evaluations += 1
         return ud, lam
+
+    def _direct(self, t, c, u, p):
+        """``(y' without the element states, lam)`` at ``(t, c, u)`` with the quaternions
+        ``p`` (nb, 4), for systems whose forces do not read the multipliers: one evaluation
+        of the system (constraint rows, mass matrix, forces), the KKT matrix filled into a
+        kept array, and one compiled call for the coordinate rates (:mod:`.index1_kernel`).
+        The same operations on the same numbers as :func:`.base.accelerations_fixed_point`'s
+        single solve."""
+        from .index1_kernel import index1_rates
+
+        s = self.s
+        ev = s.evaluate(t, c, u, self.lam)
+        phi, B, phit, rhs = ev.constraints()
+        if self.stab == "baumgarte" and phi.size:
+            rhs = rhs - 2.0 * self.wb * (B @ u + phit) - self.wb ** 2 * phi
+        M, f = ev.mass_matrix_and_body_forces()
+        if s.forces:
+            ev.apply_forces()  # adds to f (ev.f)
+        nv, A = len(f), self._kkt
+        A[:nv, :nv] = M
+        A[:nv, nv:] = B.T
+        A[nv:, :nv] = B
+        try:
+            sol = np.linalg.solve(A, np.concatenate([f, rhs]))
+        except np.linalg.LinAlgError:
+            raise SimulationError("singular mass/constraint matrix (locked or singular mechanism)",
+                                  t) from None
+        out = np.empty(self.i_u.stop)
+        lam = np.empty(len(phi))
+        self.cnt.function_evaluations += 1
+        if not index1_rates(sol, u, p, s.layout.ix_x, s.layout.ix_th, s.layout.ix_q, out, lam):
+            raise SimulationError("non-finite accelerations (singular mechanism?)", t)
+        return out, lam
 
     def jacobian(self, t, y, eps=1e-7):
         """Forward-difference Jacobian of :meth:`rhs` with the multipliers frozen at the
@@ -212,24 +268,39 @@ class Index1Problem:
             self.lam = self.accelerations(t, c, u)[1]
 
     def rhs(self, t, y):
-        c, u = self.unpack(y)
+        # views of y (nothing below keeps or changes the state), not unpack's copies
+        y = np.ascontiguousarray(y, dtype=float)
+        nb = self.nb
+        if self.zs.n:
+            self.zs.z = y[self.i_z].copy()
+        p = y[self.i_p].reshape(nb, 4)
+        c = Config(y[self.i_x].reshape(nb, 3), quat_to_matrix(p), y[self.i_q])
+        u = y[self.i_u]
+        if not self.s.uses_lambda:
+            out, _ = self._direct(t, c, u, p)
+            if self.zs.n:
+                return np.concatenate([out, self.zs.rates(self.s.evaluate(t, c, u))])
+            return out
         ud, _ = self.accelerations(t, c, u)
         lay = self.s.layout
-        p = y[self.i_p].reshape(self.nb, 4)
         pd = quaternion_rates(p, u[lay.ix_th].reshape(self.nb, 3))
         zd = self.zs.rates(self.s.evaluate(t, c, u)) if self.zs.n else self.zs.z
         return np.concatenate([u[lay.ix_x], pd.ravel(), u[lay.ix_q], ud, zd])
 
     def project(self, t, y, tol=1e-12, maxit=10):
-        """Positions onto Phi = 0, velocities onto B u + Phi_t = 0 (minimum-norm)."""
+        """Positions onto Phi = 0, velocities onto B u + Phi_t = 0 (minimum-norm; the rows of
+        the last position check are reused for the velocities when the positions did not move)."""
         c, u = self.unpack(y)
         s = self.s
+        rows = None
         for _ in range(maxit):
-            phi, B, _, _ = s.constraints(t, c)
+            rows = s.constraints(t, c)
+            phi, B = rows[0], rows[1]
             if not phi.size or np.abs(phi).max() < tol:
                 break
             c = c.retract(-np.linalg.lstsq(B, phi, rcond=None)[0], s.layout)
-        phi, B, phit, _ = s.constraints(t, c)
+            rows = None  # c moved: the rows are those of the previous c
+        phi, B, phit, _ = rows if rows is not None else s.constraints(t, c)
         if phi.size:
             u = u - np.linalg.lstsq(B, B @ u + phit, rcond=None)[0]
         return self.pack(c, u)
