@@ -14,6 +14,24 @@ D. ``examples/slider_crank/model.toml`` (two beams, Coulomb friction; the paper'
 Run ``python benchmarks/simulator.py [--quick] [--profile] [--out FILE.md]``. Each case
 runs ``--repeat`` times (default 3); the table gives the fastest run, because the
 machine is shared and slower repeats measure the neighbours.
+
+Per-step rows of issue 16 (and the index-1 cost per step of issue 15), for this checkout
+and, with ``--before REV``, for another commit measured beside it::
+
+    python benchmarks/simulator.py --per-step [--before REV] [--repeat 3]
+
+Each repeat is one process per tree (interleaved, its own numba cache folder per tree,
+warmed first): the slider crank example, 10 s at 1e-6 with its output file (``/stats``
+cpu_time), case A, and the pendulum benchmark of ``docs/convergence.md`` with
+``radau-index1`` at 1e-8 and ``rk45-index1`` at 1e-9; best and worst CPU seconds.
+
+Work-precision against the hand-written ODE of that benchmark (issue 15)::
+
+    python benchmarks/simulator.py --work-precision [--repeat 3]
+
+flexsim's methods and scipy's DOP853 and Radau on ``benchmarks/convergence.py``'s
+``PlanarPendulum`` at several rtol: CPU seconds (best of the repeats) and the worst signal's
+error against DOP853 at rtol 1e-12, as in ``docs/convergence.md``.
 """
 
 from __future__ import annotations
@@ -80,13 +98,149 @@ def tip(rec, sid):
     return sid.node("tip").phi.m0 @ q
 
 
+#: the per-step cases, run in a child process inside the measured tree (its own sources)
+_PER_STEP_CHILD = r"""
+import json, sys, time
+sys.path.insert(0, "benchmarks")
+import flexsim
+from flexsim.simulate import Settings, simulate
+import simulator as bench
+out = {}
+m = flexsim.load("examples/slider_crank/model.toml")
+m.run(sys.argv[1], plot=False)  # warm: the numba cache loaded
+r = m.run(sys.argv[1], plot=False)
+out["slider"] = (r.stats.cpu_time, r.stats.steps)
+base = dict(t_end=2.0, step=1e-3, output_step=0.01, tolerance=1e-6)
+simulate(bench.flexible_pendulum()[0], Settings(integrator="gen-alpha-fixed", **{**base, "t_end": 0.01}))
+st = simulate(bench.flexible_pendulum()[0], Settings(integrator="gen-alpha-fixed", **base))
+out["caseA"] = (st.cpu_time, st.steps)
+p = flexsim.load("benchmarks/convergence/pendulum.toml")
+for meth, tol in (("radau-index1", 1e-8), ("rk45-index1", 1e-9)):
+    p.run(None, integrator=meth, tolerance=1e-3)
+    r = p.run(None, integrator=meth, tolerance=tol)
+    out[meth] = (r.stats.cpu_time, r.stats.steps)
+print(json.dumps(out))
+"""
+
+PER_STEP_ROWS = (("slider", "slider crank example, 10 s at 1e-6, output included (`/stats` cpu_time)"),
+                 ("caseA", "case A: 14-mode flexible pendulum, gen-alpha h = 1e-3, 2 s"),
+                 ("radau-index1", "pendulum benchmark, `radau-index1` at 1e-8 (0.5 s)"),
+                 ("rk45-index1", "pendulum benchmark, `rk45-index1` at 1e-9 (0.5 s)"))
+
+
+def per_step(before: str | None, repeat: int, work: Path, tree: Path | None = None) -> list[str]:
+    """Markdown lines: the per-step rows for this checkout (or ``tree``, e.g. an export of
+    it that editing the checkout cannot disturb) and ``before`` (module docstring)."""
+    import json
+
+    from startup import _child, export, machine
+
+    trees = {"after": tree or Path(__file__).resolve().parents[1]}
+    if before:
+        trees = {f"before ({before})": export(before, work / "before"), **trees}
+    runs: dict[str, list[dict]] = {k: [] for k in trees}
+    caches = {name: work / f"numba-cache-{i}" for i, name in enumerate(trees)}
+    for name, tree in trees.items():  # fill each tree's numba cache once (compiles)
+        _child(["-c", _PER_STEP_CHILD, str(work / "warm.h5")], tree, caches[name])
+    for _ in range(repeat):
+        for name, tree in trees.items():
+            _, _, text = _child(["-c", _PER_STEP_CHILD, str(work / "r.h5")], tree, caches[name])
+            runs[name].append(json.loads(text.strip().splitlines()[-1]))
+    lines = [f"Machine: {machine()}", "",
+             "| what | " + " | ".join(trees) + " |", "|---|" + "---|" * len(trees)]
+    for key, label in PER_STEP_ROWS:
+        cells = []
+        for name in trees:
+            cpus = [r[key][0] for r in runs[name]]
+            steps = runs[name][0][key][1]
+            cells.append(f"{min(cpus):.3f}-{max(cpus):.3f} CPU-s, {steps} steps, "
+                         f"{1e3 * min(cpus) / steps:.3f} ms/step")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def work_precision(repeat: int) -> list[str]:
+    """Markdown lines: the work-precision table (module docstring)."""
+    from scipy.integrate import solve_ivp
+
+    import convergence as conv
+    import flexsim
+
+    spec, ode = conv.load()
+    times, sig, _ = conv.reference(ode, spec)
+    model = flexsim.load(conv.MODEL)
+    n = ode.nq
+    size = np.concatenate([[1.0], np.full(n, 1e-6), [10.0], np.full(n, 2e-3)])
+    y0 = np.zeros(2 * n + 2)
+
+    class Out:  # the fields conv.errors reads
+        ok = True
+
+    def scipy_row(method, rtol):
+        best = None
+        for _ in range(repeat):
+            c0 = time.process_time()
+            sol = solve_ivp(ode.rhs, (0.0, spec.simulation.t_end), y0, method=method, rtol=rtol,
+                            atol=rtol * size, t_eval=times)
+            cpu = time.process_time() - c0
+            best = cpu if best is None else min(best, cpu)
+        out = Out()
+        out.time = times
+        out.signals = {conv.SIGNALS[0]: sol.y[0], conv.SIGNALS[1]: sol.y[1 + n],
+                       conv.SIGNALS[2]: sol.y[1]}
+        return best, len(sol.t), max(conv.errors(times, sig, out).values())
+
+    def flexsim_row(method, rtol):
+        model.run(None, integrator=method, tolerance=1e-3)  # warm
+        best, res = None, None
+        for _ in range(repeat):
+            r = model.run(None, integrator=method, tolerance=rtol)
+            if best is None or r.stats.cpu_time < best:
+                best, res = r.stats.cpu_time, r
+        out = Out()
+        out.time = np.asarray(res.results.time)
+        out.signals = {k: np.asarray(res.results.signals[k]) for k in conv.SIGNALS}
+        return best, res.stats.steps, max(conv.errors(times, sig, out).values())
+
+    lines = ["| solver | rtol | CPU [s] | steps | worst error |", "|---|---|---|---|---|"]
+    for label, fn, method, tols in (
+            ("scipy DOP853 (hand-written ODE)", scipy_row, "DOP853", (1e-4, 1e-6, 1e-8, 1e-10)),
+            ("scipy Radau (hand-written ODE)", scipy_row, "Radau", (1e-4, 1e-6, 1e-8)),
+            ("flexsim `radau-index1`", flexsim_row, "radau-index1", (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)),
+            ("flexsim `rk45-index1`", flexsim_row, "rk45-index1", (1e-6, 1e-8, 1e-9)),
+            ("flexsim `gen-alpha`", flexsim_row, "gen-alpha", (1e-6, 1e-8))):
+        for tol in tols:
+            cpu, steps, err = fn(method, tol)
+            lines.append(f"| {label} | {tol:.0e} | {cpu:.2f} | {steps} | {err:.1e} |")
+            print(lines[-1], flush=True)
+    return lines
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="0.5 s instead of 2 s, one repeat")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--profile", action="store_true", help="profile case A")
     ap.add_argument("--out", help="also write the markdown table to this file")
+    ap.add_argument("--per-step", action="store_true",
+                    help="only the per-step rows of issue 16 (this checkout and --before)")
+    ap.add_argument("--before", help="with --per-step: git revision measured beside this checkout")
+    ap.add_argument("--tree", type=Path, help="with --per-step: measure this tree instead of the "
+                    "checkout (a `git archive` export: editing the checkout cannot disturb it)")
+    ap.add_argument("--work-precision", action="store_true",
+                    help="only the work-precision table against the hand-written ODE (issue 15)")
     args = ap.parse_args(argv)
+    if args.per_step or args.work_precision:
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="flexsim-bench-") as work:
+            lines = (per_step(args.before, args.repeat, Path(work), args.tree) if args.per_step
+                     else work_precision(args.repeat))
+        print("\n".join(lines))
+        if args.out:
+            with open(args.out, "w") as fh:
+                fh.write("\n".join(lines) + "\n")
+        return 0
     t_end = 0.5 if args.quick else 2.0
     repeat = 1 if args.quick else args.repeat
     sid = flexible_pendulum()[1]

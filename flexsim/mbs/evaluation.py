@@ -79,10 +79,9 @@ class Evaluation:
         M = np.zeros((n, n))
         f = np.zeros(n)
         g = self.s.gravity
-        for b, body in enumerate(self.s.bodies):
-            o, nvb, qo = lay.off[b], body.nv, lay.qoff[b]
-            Mb, fb = body.equations(self.c.R[b], self.u[o + 3:o + 6],
-                                    self.c.q[qo:qo + body.nq], self.u[o + 6:o + nvb], g)
+        R, q, u = self.c.R, self.c.q, self.u
+        for b, (body, (o, nvb, qo, nq)) in enumerate(zip(self.s.bodies, lay.spans)):
+            Mb, fb = body.equations(R[b], u[o + 3:o + 6], q[qo:qo + nq], u[o + 6:o + nvb], g)
             M[o:o + nvb, o:o + nvb] = Mb
             f[o:o + nvb] = fb
         self.f = f
@@ -181,10 +180,10 @@ class Evaluation:
             phi, B, phit, rhs = s.program.rows(self.t, self.c, self.u, with_u)
             if not with_u:
                 rhs = None
-            if full or s.active.all():
+            ix = None if full else s.active_rows()
+            if ix is None:
                 return phi, B, phit, rhs
-            a = s.active
-            return phi[a], B[a], phit[a], None if rhs is None else rhs[a]
+            return phi.take(ix), B.take(ix, 0), phit.take(ix), None if rhs is None else rhs.take(ix)
         return self.constraints_numpy(full, rates)
 
     def constraints_numpy(self, full=False, rates=True):

@@ -47,6 +47,10 @@ class Layout:
         self.ix_q = np.concatenate([o + 6 + np.arange(n) for o, n in zip(self.off, self.nqb)]) \
             if self.nb else np.zeros(0, int)
         self.ix_q = self.ix_q.astype(int)
+        #: per body ``(velocity offset, nv, modal offset, nq)`` as Python ints (the per-body
+        #: loops of every evaluation slice with them)
+        self.spans = tuple((int(o), int(nv), int(qo), int(nq))
+                           for o, nv, qo, nq in zip(self.off, self.nvb, self.qoff, self.nqb))
 
 
 class System:
@@ -317,6 +321,16 @@ class System:
         for j in joints:
             j.accept(j.coordinates(ev.frame(j.ref1), ev.frame(j.ref2), False)[0])
 
+    def active_rows(self) -> np.ndarray | None:
+        """Indices of the active rows, or None when every row is active (kept per set of
+        active rows: ``take`` with them copies 3-4x faster than the boolean mask)."""
+        key = self.active.tobytes()
+        item = self.__dict__.get("_active_rows")
+        if item is None or item[0] != key:
+            ix = None if self.active.all() else np.flatnonzero(self.active)
+            item = self._active_rows = (key, ix)
+        return item[1]
+
     def normal_rows(self, name: str) -> tuple[bool, tuple[int, ...], tuple[int, ...]]:
         """``(slide, positions, rows)`` of the rows that carry a joint's normal force
         (:meth:`Evaluation.normal_force`): the two perp rows of a slide, else the three point
@@ -382,15 +396,15 @@ class System:
         reac = None
         if self.joints and self.compiled:
             phi, B, phit, _ = ev.constraints(full=True, rates=False)
-            a = self.active
-            if a.all():  # the usual case: no row dropped, no copies by fancy indexing
+            ix = self.active_rows()
+            if ix is None:  # the usual case: no row dropped, no copies by fancy indexing
                 self.last_drift = _drift(phi, B, phit, u)
                 lam_full = np.zeros(self.nrows) if lam is None else np.ascontiguousarray(lam, dtype=float)
             else:
-                self.last_drift = _drift(phi[a], B[a], phit[a], u)
+                self.last_drift = _drift(phi.take(ix), B.take(ix, 0), phit.take(ix), u)
                 lam_full = np.zeros(self.nrows)
                 if lam is not None:
-                    lam_full[a] = lam
+                    lam_full[ix] = lam
             reac = self.program.reactions(c, B, lam_full)
         elif self.joints:
             # fills the joint Jacobians the reactions need; gives the drift for free
