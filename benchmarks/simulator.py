@@ -188,7 +188,7 @@ def work_precision(repeat: int) -> list[str]:
         out.time = times
         out.signals = {conv.SIGNALS[0]: sol.y[0], conv.SIGNALS[1]: sol.y[1 + n],
                        conv.SIGNALS[2]: sol.y[1]}
-        return best, len(sol.t), max(conv.errors(times, sig, out).values())
+        return best, f"- / {sol.nfev}", max(conv.errors(times, sig, out).values())
 
     def flexsim_row(method, rtol):
         model.run(None, integrator=method, tolerance=1e-3)  # warm
@@ -200,9 +200,9 @@ def work_precision(repeat: int) -> list[str]:
         out = Out()
         out.time = np.asarray(res.results.time)
         out.signals = {k: np.asarray(res.results.signals[k]) for k in conv.SIGNALS}
-        return best, res.stats.steps, max(conv.errors(times, sig, out).values())
+        return best, f"{res.stats.steps} / {res.stats.function_evaluations}", max(conv.errors(times, sig, out).values())
 
-    lines = ["| solver | rtol | CPU [s] | steps | worst error |", "|---|---|---|---|---|"]
+    lines = ["| solver | rtol | CPU [s] | steps / right sides | worst error |", "|---|---|---|---|---|"]
     for label, fn, method, tols in (
             ("scipy DOP853 (hand-written ODE)", scipy_row, "DOP853", (1e-4, 1e-6, 1e-8, 1e-10)),
             ("scipy Radau (hand-written ODE)", scipy_row, "Radau", (1e-4, 1e-6, 1e-8)),
