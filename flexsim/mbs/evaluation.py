@@ -79,10 +79,9 @@ class Evaluation:
         M = np.zeros((n, n))
         f = np.zeros(n)
         g = self.s.gravity
-        for b, body in enumerate(self.s.bodies):
-            o, nvb, qo = lay.off[b], body.nv, lay.qoff[b]
-            Mb, fb = body.equations(self.c.R[b], self.u[o + 3:o + 6],
-                                    self.c.q[qo:qo + body.nq], self.u[o + 6:o + nvb], g)
+        R, q, u = self.c.R, self.c.q, self.u
+        for b, (body, (o, nvb, qo, nq)) in enumerate(zip(self.s.bodies, lay.spans)):
+            Mb, fb = body.equations(R[b], u[o + 3:o + 6], q[qo:qo + nq], u[o + 6:o + nvb], g)
             M[o:o + nvb, o:o + nvb] = Mb
             f[o:o + nvb] = fb
         self.f = f
@@ -149,15 +148,17 @@ class Evaluation:
     def normal_force(self, name: str) -> float:
         """Reaction force [N] of a joint perpendicular to its axis: of its perp rows (a slide),
         or of its point rows (a pin), as its record's ``friction`` says."""
+        slide, pos, rows = self.s.normal_rows(name)
+        lam = self.lam
+        if lam is not None and len(lam) == self.s.nrows:  # multipliers of every row
+            pos = rows
+        # the rows' multipliers (0 on a dropped row), as _joint_lambda has them
+        vals = [0.0 if k < 0 or lam is None else lam[k] for k in pos]
+        if slide:
+            return float(np.hypot(vals[0], vals[1]))  # the two perp rows of a slide
         j = self.s.joint(name)
-        lam = self._joint_lambda(j)
-        starts = np.cumsum([0] + [p.rows for p in j.kind.primitives])
-        if j.kind.friction == "slide":
-            perp = [starts[k] for k, p in enumerate(j.kind.primitives) if p.kind == "perp"]
-            return float(np.hypot(*lam[perp]))  # the two perp rows of a slide
-        point = next(starts[k] for k, p in enumerate(j.kind.primitives) if p.kind == "point")
         n = self.frame(j.ref1).direction(j.axis, False)[0]
-        F = lam[point:point + 3]
+        F = np.array(vals, dtype=float)
         return float(np.linalg.norm(F - (F @ n) * n))
 
     def apply_forces(self) -> dict:
@@ -179,10 +180,10 @@ class Evaluation:
             phi, B, phit, rhs = s.program.rows(self.t, self.c, self.u, with_u)
             if not with_u:
                 rhs = None
-            if full or s.active.all():
+            ix = None if full else s.active_rows()
+            if ix is None:
                 return phi, B, phit, rhs
-            a = s.active
-            return phi[a], B[a], phit[a], None if rhs is None else rhs[a]
+            return phi.take(ix), B.take(ix, 0), phit.take(ix), None if rhs is None else rhs.take(ix)
         return self.constraints_numpy(full, rates)
 
     def constraints_numpy(self, full=False, rates=True):
