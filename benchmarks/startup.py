@@ -6,6 +6,7 @@ Usage::
 
     python benchmarks/startup.py                 # this checkout only
     python benchmarks/startup.py --before df22dec --repeats 3
+    python benchmarks/startup.py --kernels       # compile time per kernel, empty cache
 
 Every measurement is a separate ``python -m cli.flexsim run examples/slider_crank/model.toml``
 process (``PYTHONPATH`` set to the source tree measured). "Cold" gives it a new, empty
@@ -49,9 +50,12 @@ def machine() -> str:
             f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
 
 
-def _child(args: list[str], src: Path, cache: Path) -> tuple[float, float, str]:
-    """Run ``python ARGS`` with PYTHONPATH=src and NUMBA_CACHE_DIR=cache: (wall s, CPU s, stdout)."""
-    env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(cache), MPLBACKEND="Agg")
+def _child(args: list[str], src: Path, cache: Path,
+           extra: dict | None = None) -> tuple[float, float, str]:
+    """Run ``python ARGS`` with PYTHONPATH=src and NUMBA_CACHE_DIR=cache (and the environment
+    ``extra``): (wall s, CPU s, stdout)."""
+    env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(cache), MPLBACKEND="Agg",
+               **(extra or {}))
     t0 = time.perf_counter()
     p = subprocess.Popen([sys.executable, *args], cwd=src, env=env, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
@@ -104,6 +108,80 @@ def stages(model: str, out: str) -> dict:
     d["/stats cpu_time"] = float(res.stats.cpu_time)
     d["steps"] = int(res.stats.steps)
     return d
+
+
+def kernel_profile(model: str) -> dict:
+    """Compile time per kernel of ``System.warm_up`` in this process (run it on an empty
+    ``NUMBA_CACHE_DIR``): CPU seconds per compiled function, exclusive of the functions it
+    compiles while typing its calls, counted around ``Dispatcher.compile`` (so that the cache
+    write is included); the signatures each function was compiled for (numba's
+    ``numba:compile`` event); the time per compiler pass (``numba:run_pass``)."""
+    from collections import defaultdict
+
+    from numba.core import dispatcher, event
+
+    clock = time.process_time
+    stack: list[list] = []  # [name, start, time of nested compiles]
+    own: dict = defaultdict(float)
+    sigs: dict = defaultdict(list)
+    passes: dict = defaultdict(float)
+    pstack: list[list] = []
+    orig = dispatcher.Dispatcher.compile
+
+    def compile_(self, sig):
+        stack.append([self.py_func.__name__, clock(), 0.0])
+        try:
+            return orig(self, sig)
+        finally:
+            name, t0, nested = stack.pop()
+            d = clock() - t0
+            own[name] += d - nested
+            if stack:
+                stack[-1][2] += d
+
+    class Compiles(event.Listener):
+        def on_start(self, ev):
+            sigs[ev.data["dispatcher"].py_func.__name__].append(str(ev.data["args"]))
+
+        def on_end(self, ev):
+            pass
+
+    class Passes(event.Listener):
+        def on_start(self, ev):
+            pstack.append([ev.data["name"].split(" [")[0], clock(), 0.0])
+
+        def on_end(self, ev):
+            name, t0, nested = pstack.pop()
+            d = clock() - t0
+            passes[name] += d - nested
+            if pstack:
+                pstack[-1][2] += d
+
+    dispatcher.Dispatcher.compile = compile_
+    event.register("numba:compile", Compiles())
+    event.register("numba:run_pass", Passes())
+    import flexsim
+    from flexsim.build import build_system
+
+    system = build_system(flexsim.load(model).spec)
+    t0 = clock()
+    system.warm_up()
+    total = clock() - t0
+    dispatcher.Dispatcher.compile = orig
+    return dict(total=total, compiled={k: dict(cpu=own[k], signatures=sigs[k]) for k in sigs},
+                passes=dict(passes))
+
+
+def kernel_table(prof: dict) -> str:
+    """Markdown table of :func:`kernel_profile`'s result, largest first."""
+    rows = sorted(prof["compiled"].items(), key=lambda kv: -kv[1]["cpu"])
+    lines = [f"warm_up on an empty cache: {prof['total']:.1f} CPU-s, {len(rows)} functions, "
+             f"{sum(len(v['signatures']) for _, v in rows)} compilations", "",
+             "| function | CPU-s (own) | signatures |", "|---|---|---|"]
+    lines += [f"| `{k}` | {v['cpu']:.2f} | {len(v['signatures'])} |" for k, v in rows]
+    top = sorted(prof["passes"].items(), key=lambda kv: -kv[1])[:6]
+    lines += ["", "compiler passes (CPU-s): " + ", ".join(f"{k} {v:.1f}" for k, v in top)]
+    return "\n".join(lines)
 
 
 def measure(trees: dict[str, Path], repeats: int, work: Path) -> dict[str, dict]:
@@ -184,9 +262,29 @@ def main(argv=None) -> int:
                     help="source tree measured as 'after' (default: this checkout), e.g. a "
                          "`git archive` export, so that editing the checkout cannot disturb a run")
     ap.add_argument("--stages", nargs=2, metavar=("MODEL", "OUT"), help=argparse.SUPPRESS)
+    ap.add_argument("--kernels", action="store_true",
+                    help="compile time per kernel of the slider crank on an empty numba cache "
+                         "(no helper process), for this checkout and --before")
+    ap.add_argument("--kernel-profile", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.stages:
         print(json.dumps(stages(*a.stages)))
+        return 0
+    if a.kernel_profile:
+        print(json.dumps(kernel_profile(a.kernel_profile)))
+        return 0
+    if a.kernels:
+        print(f"Machine: {machine()}\n")
+        with tempfile.TemporaryDirectory(prefix="flexsim-kernels-") as tmp:
+            work = Path(tmp)
+            trees = {"before": export(a.before, work / "before")} if a.before else {}
+            trees["after"] = a.tree.resolve()
+            for label, src in trees.items():
+                env = {"FLEXSIM_COMPILE_HELPER": "0"}
+                wall, cpu, out = _child([str(Path(__file__).resolve()), "--kernel-profile", MODEL],
+                                        src, work / f"numba-{label}", env)
+                print(f"### {label} ({wall:.1f} s wall, {cpu:.1f} CPU-s process)\n")
+                print(kernel_table(json.loads(out.strip().splitlines()[-1])) + "\n")
         return 0
     print(f"Machine: {machine()}\n")
     with tempfile.TemporaryDirectory(prefix="flexsim-startup-") as tmp:

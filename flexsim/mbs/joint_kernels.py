@@ -178,8 +178,9 @@ def _dir_scalar(FI, FS, FM, i, n, R, q):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _add_dir_row_scalar(B, r, vec, FI, FM, i, a_b, a0, R):  # pragma: no cover - compiled
-    """Allocation-free :func:`_add_dir_row` (sign +1; vectors as float tuples)."""
+def _add_dir_row(B, r, vec, FI, FM, i, a_b, a0, R):  # pragma: no cover - compiled
+    """B[r] += vec^T da/du of frame i: ``[0, a_b x R^T vec, Psi^T (a0 x R^T vec)]`` (the
+    vectors as float 3-tuples: one specialization, no allocation)."""
     b = FI[i, 0]
     if b < 0:
         return
@@ -241,9 +242,9 @@ def _position_into(FI, FS, FM, i, x, R, q, FP, FSS, FPHI):  # pragma: no cover -
 
 
 @njit(cache=True)
-def _add_pos_row_scalar(B, r, sign, v0, v1, v2, FI, i, FSS, FPHI, R):  # pragma: no cover
-    """B[r] += sign * v^T dp/du of frame i, ``[v, s x R^T v, Phi^T R^T v]``, with s and Phi
-    from the frame cache."""
+def _add_pos_row(B, r, sign, v0, v1, v2, FI, i, s, Phi, R):  # pragma: no cover - compiled
+    """B[r] += sign * v^T dp/du of frame i, ``[v, s x R^T v, Phi^T R^T v]`` (s (3,) and Phi
+    (3, >= nq) of the frame, e.g. rows of the frame cache)."""
     b = FI[i, 0]
     if b < 0:
         return
@@ -251,7 +252,7 @@ def _add_pos_row_scalar(B, r, sign, v0, v1, v2, FI, i, FSS, FPHI, R):  # pragma:
     r0 = R[b, 0, 0] * v0 + R[b, 1, 0] * v1 + R[b, 2, 0] * v2
     r1 = R[b, 0, 1] * v0 + R[b, 1, 1] * v1 + R[b, 2, 1] * v2
     r2 = R[b, 0, 2] * v0 + R[b, 1, 2] * v1 + R[b, 2, 2] * v2
-    sx, sy, sz = FSS[i, 0], FSS[i, 1], FSS[i, 2]
+    sx, sy, sz = s[0], s[1], s[2]
     B[r, vo] += sign * v0
     B[r, vo + 1] += sign * v1
     B[r, vo + 2] += sign * v2
@@ -259,44 +260,7 @@ def _add_pos_row_scalar(B, r, sign, v0, v1, v2, FI, i, FSS, FPHI, R):  # pragma:
     B[r, vo + 4] += sign * (sz * r0 - sx * r2)
     B[r, vo + 5] += sign * (sx * r1 - sy * r0)
     for k in range(FI[i, 1]):
-        B[r, vo + 6 + k] += sign * (FPHI[i, 0, k] * r0 + FPHI[i, 1, k] * r1 + FPHI[i, 2, k] * r2)
-
-
-@njit(cache=True)
-def _add_pos_row(B, r, sign, vec, FI, FM, i, s, Phi, R):  # pragma: no cover - compiled
-    """B[r] += sign * vec^T dp/du of frame i: ``[vec, s x R^T vec, Phi^T R^T vec]``."""
-    b = FI[i, 0]
-    if b < 0:
-        return
-    vo = FI[i, 3]
-    rv = _vm(vec, R[b])
-    sr = _cross(s, rv)
-    for k in range(3):
-        B[r, vo + k] += sign * vec[k]
-        B[r, vo + 3 + k] += sign * sr[k]
-    nq = FI[i, 1]
-    if nq > 0:
-        pr = _vm(rv, Phi)
-        for k in range(nq):
-            B[r, vo + 6 + k] += sign * pr[k]
-
-
-@njit(cache=True)
-def _add_dir_row(B, r, sign, vec, FI, FM, i, a_b, a0, R):  # pragma: no cover - compiled
-    """B[r] += sign * vec^T da/du: ``[0, a_b x R^T vec, Psi^T (a0 x R^T vec)]``."""
-    b = FI[i, 0]
-    if b < 0:
-        return
-    vo = FI[i, 3]
-    rv = _vm(vec, R[b])
-    ar = _cross(a_b, rv)
-    for k in range(3):
-        B[r, vo + 3 + k] += sign * ar[k]
-    nq = FI[i, 1]
-    if FI[i, 4] != 0 and nq > 0:
-        pr = _vm(_cross(a0, rv), _psi(FI, FM, i))
-        for k in range(nq):
-            B[r, vo + 6 + k] += sign * pr[k]
+        B[r, vo + 6 + k] += sign * (Phi[0, k] * r0 + Phi[1, k] * r1 + Phi[2, k] * r2)
 
 
 @njit(cache=True)
@@ -360,9 +324,10 @@ def _coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, G, r):  # pragm
     p2, s2, Phi2, pd2, pq2 = _position(FI, FS, FM, f2, x, R, q, u, with_u)
     d = _axpy(p2, -1.0, p1)
     val = _dot3(an, d)
-    _add_pos_row(G, r, -1.0, an, FI, FM, f1, s1, Phi1, R)
-    _add_dir_row(G, r, 1.0, d, FI, FM, f1, an_b, an0, R)
-    _add_pos_row(G, r, 1.0, an, FI, FM, f2, s2, Phi2, R)
+    _add_pos_row(G, r, -1.0, an[0], an[1], an[2], FI, f1, s1, Phi1, R)
+    _add_dir_row(G, r, (d[0], d[1], d[2]), FI, FM, f1, (an_b[0], an_b[1], an_b[2]),
+                 (an0[0], an0[1], an0[2]), R)
+    _add_pos_row(G, r, 1.0, an[0], an[1], an[2], FI, f2, s2, Phi2, R)
     if with_u:
         dd = _axpy(pd2, -1.0, pd1)
         rate = _dot3(an, dd) + _dot3(d, nd)
@@ -371,21 +336,9 @@ def _coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, G, r):  # pragm
 
 
 @njit(cache=True)
-def _screw(f1, f2, V, pitch, FI, FS, FM, x, R, q, u, with_u, B, r):  # pragma: no cover
-    """The screw row ``s - pitch theta`` (modulo ``2 pi |pitch|``): ``(residual, quad)``; its
-    Jacobian row is added to ``B[r]``."""
-    s, _, squad = _coordinate(SLIDE, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, B, r)
-    G = np.zeros((1, B.shape[1]))
-    a, _, aquad = _coordinate(ANGLE, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, G, 0)
-    for i in range(B.shape[1]):
-        B[r, i] -= pitch * G[0, i]
-    half = np.pi * abs(pitch)
-    return (s - pitch * a + half) % (2.0 * half) - half, squad - pitch * aquad
-
-
-@njit(cache=True)
 def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # pragma: no cover
-    """All constraint rows: ``(phi, B, phit, rhs, raw)``; ``rhs = -(quad + Phi_tt)`` (zeros
+    """All constraint rows but the screws' (left zero: :func:`screw_rows`, compiled only for
+    a model that has a screw): ``(phi, B, phit, rhs, raw)``; ``rhs = -(quad + Phi_tt)`` (zeros
     without u), ``raw`` the raw drive coordinate of each primitive (0 for others)."""
     phi = np.zeros(nrows)
     B = np.zeros((nrows, nv))
@@ -427,8 +380,8 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
                 v0 = 1.0 if m == 0 else 0.0
                 v1 = 1.0 if m == 1 else 0.0
                 v2 = 1.0 if m == 2 else 0.0
-                _add_pos_row_scalar(B, r + m, -1.0, v0, v1, v2, FI, f1, FSS, FPHI, R)
-                _add_pos_row_scalar(B, r + m, 1.0, v0, v1, v2, FI, f2, FSS, FPHI, R)
+                _add_pos_row(B, r + m, -1.0, v0, v1, v2, FI, f1, FSS[f1], FPHI[f1], R)
+                _add_pos_row(B, r + m, 1.0, v0, v1, v2, FI, f2, FSS[f2], FPHI[f2], R)
                 if with_u:
                     rhs[r + m] = -(FPQ[f2, m] - FPQ[f1, m])
         elif kind == PERP and not with_u:
@@ -437,36 +390,35 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
             d1 = FP[f2, 1] - FP[f1, 1]
             d2 = FP[f2, 2] - FP[f1, 2]
             phi[r] = d0 * uu[0] + d1 * uu[1] + d2 * uu[2]
-            _add_dir_row_scalar(B, r, (d0, d1, d2), FI, FM, f1, u_b, u0, R)
-            _add_pos_row_scalar(B, r, -1.0, uu[0], uu[1], uu[2], FI, f1, FSS, FPHI, R)
-            _add_pos_row_scalar(B, r, 1.0, uu[0], uu[1], uu[2], FI, f2, FSS, FPHI, R)
+            _add_dir_row(B, r, (d0, d1, d2), FI, FM, f1, u_b, u0, R)
+            _add_pos_row(B, r, -1.0, uu[0], uu[1], uu[2], FI, f1, FSS[f1], FPHI[f1], R)
+            _add_pos_row(B, r, 1.0, uu[0], uu[1], uu[2], FI, f2, FSS[f2], FPHI[f2], R)
         elif kind == DOT and not with_u:
             a0, a_b, a = _dir_scalar(FI, FS, FM, f1, V[0:3], R, q)
             b0, b_b, bv = _dir_scalar(FI, FS, FM, f2, V[3:6], R, q)
             phi[r] = a[0] * bv[0] + a[1] * bv[1] + a[2] * bv[2]
-            _add_dir_row_scalar(B, r, bv, FI, FM, f1, a_b, a0, R)
-            _add_dir_row_scalar(B, r, a, FI, FM, f2, b_b, b0, R)
+            _add_dir_row(B, r, bv, FI, FM, f1, a_b, a0, R)
+            _add_dir_row(B, r, a, FI, FM, f2, b_b, b0, R)
         elif kind == DOT:
             a, a_b, a0, ad, aq = _direction(FI, FS, FM, f1, V[0:3], R, q, u, with_u)
             bv, b_b, b0, bd, bq = _direction(FI, FS, FM, f2, V[3:6], R, q, u, with_u)
             phi[r] = _dot3(a, bv)
-            _add_dir_row(B, r, 1.0, bv, FI, FM, f1, a_b, a0, R)
-            _add_dir_row(B, r, 1.0, a, FI, FM, f2, b_b, b0, R)
+            _add_dir_row(B, r, (bv[0], bv[1], bv[2]), FI, FM, f1, (a_b[0], a_b[1], a_b[2]),
+                         (a0[0], a0[1], a0[2]), R)
+            _add_dir_row(B, r, (a[0], a[1], a[2]), FI, FM, f2, (b_b[0], b_b[1], b_b[2]),
+                         (b0[0], b0[1], b0[2]), R)
             rhs[r] = -(_dot3(aq, bv) + 2.0 * _dot3(ad, bd) + _dot3(a, bq))
         elif kind == PERP:
             uu, u_b, u0, ud, uq = _direction(FI, FS, FM, f1, V[0:3], R, q, u, with_u)
             d = _axpy(FP[f2], -1.0, FP[f1])
             phi[r] = _dot3(d, uu)
-            _add_dir_row(B, r, 1.0, d, FI, FM, f1, u_b, u0, R)
-            _add_pos_row_scalar(B, r, -1.0, uu[0], uu[1], uu[2], FI, f1, FSS, FPHI, R)
-            _add_pos_row_scalar(B, r, 1.0, uu[0], uu[1], uu[2], FI, f2, FSS, FPHI, R)
+            _add_dir_row(B, r, (d[0], d[1], d[2]), FI, FM, f1, (u_b[0], u_b[1], u_b[2]),
+                         (u0[0], u0[1], u0[2]), R)
+            _add_pos_row(B, r, -1.0, uu[0], uu[1], uu[2], FI, f1, FSS[f1], FPHI[f1], R)
+            _add_pos_row(B, r, 1.0, uu[0], uu[1], uu[2], FI, f2, FSS[f2], FPHI[f2], R)
             rhs[r] = -(_dot3(_axpy(FPQ[f2], -1.0, FPQ[f1]), uu)
                        + 2.0 * _dot3(_axpy(FPD[f2], -1.0, FPD[f1]), ud) + _dot3(d, uq))
-        elif kind == SCREW:
-            phi[r], quad = _screw(f1, f2, V, PD[k, 0], FI, FS, FM, x, R, q, u, with_u, B, r)
-            if with_u:
-                rhs[r] = -quad
-        else:
+        elif kind != SCREW:  # an angle or slide drive; screw rows: screw_rows
             val, rate, quad = _coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, B, r)
             raw[k] = val
             res = val - PD[k, 0]
@@ -477,6 +429,34 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
             if with_u:
                 rhs[r] = -quad + PD[k, 2]
     return phi, B, phit, rhs, raw
+
+
+@njit(cache=True)
+def screw_rows(PI, PV, PD, FI, FS, FM, x, R, q, u, with_u, phi, B, rhs):  # pragma: no cover
+    """The screw rows ``s - pitch theta`` (modulo ``2 pi |pitch|``; the pitch [m/rad] in
+    ``PD[k, 0]``) into ``phi``, ``B`` and, with u, ``rhs`` (in place, after
+    :func:`constraint_rows`)."""
+    # the coordinate kinds as run-time integers: a literal argument would make numba compile
+    # _coordinate (and its helpers) once more for each constant
+    slide = np.int64(SLIDE)
+    angle = np.int64(ANGLE)
+    G = np.zeros((1, B.shape[1]))
+    for k in range(PI.shape[0]):
+        if PI[k, 0] != SCREW:
+            continue
+        r, f1, f2 = PI[k, 1], PI[k, 2], PI[k, 3]
+        V = PV[k]
+        pitch = PD[k, 0]
+        s, _, squad = _coordinate(slide, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, B, r)
+        for i in range(B.shape[1]):
+            G[0, i] = 0.0
+        a, _, aquad = _coordinate(angle, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, G, r - r)
+        for i in range(B.shape[1]):
+            B[r, i] -= pitch * G[0, i]
+        half = np.pi * abs(pitch)
+        phi[r] = (s - pitch * a + half) % (2.0 * half) - half
+        if with_u:
+            rhs[r] = -(squad - pitch * aquad)
 
 
 @njit(cache=True)

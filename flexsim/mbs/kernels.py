@@ -71,6 +71,19 @@ def _cross(a, b):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _skew(v):  # pragma: no cover - compiled
+    """The cross-product matrix of a 3-vector: ``_skew(v) @ a = v x a``."""
+    S = np.zeros((3, 3))
+    S[0, 1] = -v[2]
+    S[0, 2] = v[1]
+    S[1, 0] = v[2]
+    S[1, 2] = -v[0]
+    S[2, 0] = -v[1]
+    S[2, 1] = v[0]
+    return S
+
+
+@njit(cache=True)
 def _axpy(a, c, b):  # pragma: no cover - compiled
     """New array a + c b (1-D; c = 1 or -1 give a + b, a - b exactly)."""
     out = np.empty(a.shape[0])
@@ -115,13 +128,7 @@ def body_equations(m, md0, md1, J0, J1, Ct0, Ct1, Cr0, Cr1, Me, Ke, De, Grf, Gef
     J = J0.copy()
     if J1.shape[0] > 0:
         _acc2(J, 1.0, _mv(J1, q))
-    mdx = np.zeros((3, 3))
-    mdx[0, 1] = -md[2]
-    mdx[0, 2] = md[1]
-    mdx[1, 0] = md[2]
-    mdx[1, 2] = -md[0]
-    mdx[2, 0] = -md[1]
-    mdx[2, 1] = md[0]
+    mdx = _skew(md)
     for i in range(3):
         M[i, i] = m
     RM = _mm(R, mdx)
@@ -236,13 +243,7 @@ def _tangent_inverse(t):  # pragma: no cover - compiled
     a = np.sqrt(a2)
     c1 = 0.5
     c2 = 1.0 / 12.0 + a2 / 720.0 if a2 < 1e-6 else 1.0 / a2 - (1.0 + np.cos(a)) / (2.0 * a * np.sin(a))
-    S = np.zeros((3, 3))
-    S[0, 1] = -t[2]
-    S[0, 2] = t[1]
-    S[1, 0] = t[2]
-    S[1, 2] = -t[0]
-    S[2, 0] = -t[1]
-    S[2, 1] = t[0]
+    S = _skew(t)
     S2 = _mm(S, S)
     T = np.empty((3, 3))
     for i in range(3):

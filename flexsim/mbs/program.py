@@ -98,6 +98,8 @@ class ConstraintProgram:
         self.PI = np.array(PI, dtype=np.int64).reshape(-1, 4)
         self.PV = np.array(PV, dtype=float).reshape(-1, 9)
         self.PD = np.zeros((len(PI), 3))
+        #: whether the screw kernel is needed (compiled only for a model with a screw)
+        self.has_screw = bool(screws)
         for k, pitch in screws:
             self.PD[k, 0] = pitch  # a screw row's constant: its pitch [m/rad]
         self._coord: dict = {}
@@ -138,6 +140,9 @@ class ConstraintProgram:
         phi, B, phit, rhs, raw = jk.constraint_rows(
             self.PI, self.PV, self.PD, self.nrows, self.FI, self.FS, self.FM,
             c.x, c.R, c.q, uu, self.nv, bool(with_u and u is not None))
+        if self.has_screw:
+            jk.screw_rows(self.PI, self.PV, self.PD, self.FI, self.FS, self.FM, c.x, c.R, c.q,
+                          uu, bool(with_u and u is not None), phi, B, rhs)
         for k, j in self.drive_prims:
             j.last0 = j._unwrap(0, float(raw[k])) if j.kind.first_unit == "rad" else float(raw[k])
         return phi, B, phit, rhs

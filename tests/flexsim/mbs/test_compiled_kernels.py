@@ -12,7 +12,8 @@ from lumped import lumped_beam_sid
 from flexsim.mbs.rotation import axis_angle
 from flexsim.solvers.dense import hermite_state, hermite_state_numpy
 
-TYPES = ["revolute", "prismatic", "cylindrical", "universal", "spherical", "fixed"]
+TYPES = ["revolute", "prismatic", "cylindrical", "universal", "spherical", "fixed", "planar",
+         "screw"]
 
 
 def _system(jtype: str, driven: bool) -> System:
@@ -23,8 +24,10 @@ def _system(jtype: str, driven: bool) -> System:
     s.add_body(RigidBody("b", 2.0, [0.2, 0.2, 0.1], position=[0.5, -0.1, 0.2],
                          rotation=axis_angle([0, 1, 1], -0.6), frames={"g": ([0.0, 0.2, 0.1], None)}))
     kw = {}
-    if jtype in ("revolute", "prismatic", "cylindrical", "universal"):
+    if jtype in ("revolute", "prismatic", "cylindrical", "universal", "planar", "screw"):
         kw["axis"] = [0.0, 0.6, 0.8]
+    if jtype == "screw":  # the screw rows come from their own kernel (screw_rows)
+        kw["parameters"] = {"pitch": 0.05}
     if jtype == "universal":
         kw["axis2"] = [1.0, 0.0, 0.0]
     if driven:
@@ -35,7 +38,7 @@ def _system(jtype: str, driven: bool) -> System:
 
 
 @pytest.mark.parametrize("jtype,driven", [(t, False) for t in TYPES]
-                         + [("revolute", True), ("prismatic", True)])
+                         + [("revolute", True), ("prismatic", True), ("screw", True)])
 def test_constraints_and_reactions_match_the_numpy_reference(jtype, driven):
     s = _system(jtype, driven)
     s.finalize()
