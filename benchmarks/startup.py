@@ -5,13 +5,14 @@ earlier commit of the same repository run side by side.
 Usage::
 
     python benchmarks/startup.py                 # this checkout only
-    python benchmarks/startup.py --before df22dec --repeats 3
+    python benchmarks/startup.py --before df22dec --repeats 3 --colds 3
     python benchmarks/startup.py --kernels       # compile time per kernel, empty cache
 
 Every measurement is a separate ``python -m cli.flexsim run examples/slider_crank/model.toml``
 process (``PYTHONPATH`` set to the source tree measured). "Cold" gives it a new, empty
-``NUMBA_CACHE_DIR``, so numba compiles every kernel; "warm" reuses the cache the cold run
-filled. CPU time is the child's user + system time (``os.wait4``): the machine may be shared,
+``NUMBA_CACHE_DIR`` (and ``FLEXSIM_CACHE_DIR``, the beam's bending forms), so numba compiles
+every kernel; "warm" reuses the caches the last cold run filled (``--colds N``: N cold runs
+per tree, median and each one printed). CPU time is the child's user + system time (``os.wait4``): the machine may be shared,
 and CPU time is what other jobs disturb least; wall time is printed beside it. The compile
 cost is cold CPU minus the median warm CPU. The stage split of a warm run comes from a child
 that does the CLI's work step by step (``--stages``, used internally). Prints Markdown rows.
@@ -52,10 +53,11 @@ def machine() -> str:
 
 def _child(args: list[str], src: Path, cache: Path,
            extra: dict | None = None) -> tuple[float, float, str]:
-    """Run ``python ARGS`` with PYTHONPATH=src and NUMBA_CACHE_DIR=cache (and the environment
-    ``extra``): (wall s, CPU s, stdout)."""
+    """Run ``python ARGS`` with PYTHONPATH=src, NUMBA_CACHE_DIR=cache, FLEXSIM_CACHE_DIR beside
+    it (and the environment ``extra``): (wall s, CPU s, stdout)."""
+    # the beam's bending-form cache beside the numba cache: empty on a cold run as well
     env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(cache), MPLBACKEND="Agg",
-               **(extra or {}))
+               FLEXSIM_CACHE_DIR=f"{cache}-forms", **(extra or {}))
     t0 = time.perf_counter()
     p = subprocess.Popen([sys.executable, *args], cwd=src, env=env, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
@@ -184,16 +186,23 @@ def kernel_table(prof: dict) -> str:
     return "\n".join(lines)
 
 
-def measure(trees: dict[str, Path], repeats: int, work: Path) -> dict[str, dict]:
-    """Cold, warm and stage numbers of each source tree (label -> tree), the warm runs
-    interleaved (tree after tree in each repetition) so that a load changing over the
-    minutes of the benchmark falls on all trees alike."""
+def measure(trees: dict[str, Path], repeats: int, work: Path, colds: int = 1) -> dict[str, dict]:
+    """Cold, warm and stage numbers of each source tree (label -> tree), the cold runs (each
+    on a new, empty cache folder) and the warm runs interleaved (tree after tree in each
+    repetition) so that a load changing over the minutes of the benchmark falls on all
+    trees alike."""
     run = ["-m", "cli.flexsim", "run", MODEL]
-    raw: dict[str, dict] = {label: {"warm": [], "integ": [], "helps": [], "st": []} for label in trees}
+    raw: dict[str, dict] = {label: {"warm": [], "integ": [], "helps": [], "st": [], "cold": []}
+                            for label in trees}
+    for k in range(colds):
+        for label, src in trees.items():
+            cache = work / f"numba-{label}" if k == colds - 1 else work / f"numba-{label}-{k}"
+            raw[label]["cold"].append(_child(run + ["-o", str(work / f"{label}-cold.h5")], src,
+                                             cache)[:2])
     for label, src in trees.items():
-        cache = work / f"numba-{label}"
         r = raw[label]
-        r["cold_wall"], r["cold_cpu"], _ = _child(run + ["-o", str(work / f"{label}-cold.h5")], src, cache)
+        r["cold_wall"] = statistics.median(w for w, _ in r["cold"])
+        r["cold_cpu"] = statistics.median(c for _, c in r["cold"])
         # the first run's helper process (flexsim/mbs/precompile.py) alone, on an empty cache: its
         # CPU time is the part of the cold CPU that a second core takes off the wall time
         r["helper_cpu"] = None
@@ -215,6 +224,7 @@ def measure(trees: dict[str, Path], repeats: int, work: Path) -> dict[str, dict]
         st, warm, integ, helps = r["st"], r["warm"], r["integ"], r["helps"]
         results[label] = dict(
             cold_wall=r["cold_wall"], cold_cpu=r["cold_cpu"], helper_cpu=r["helper_cpu"],
+            cold_runs=r["cold"],
             warm_wall=statistics.median(w for w, _, _ in warm),
             warm_cpu=statistics.median(c for _, c, _ in warm),
             warm_cpu_min=min(c for _, c, _ in warm),
@@ -238,8 +248,10 @@ def rows(r: dict) -> list[tuple[str, str]]:
     s = r["stage"]
     split = ", ".join(f"{k} {v:.2f}" for k, v in s.items() if k not in ("/stats cpu_time", "steps"))
     return [
-        ("first `flexsim run` of the slider crank, empty numba cache",
-         f"{r['cold_wall']:.1f} s wall, {r['cold_cpu']:.1f} CPU-s, "
+        ("first `flexsim run` of the slider crank, empty numba cache (median)",
+         f"{r['cold_wall']:.1f} s wall, {r['cold_cpu']:.1f} CPU-s"
+         + (f" (of {len(r['cold_runs'])}: " + ", ".join(f"{w:.0f}/{c:.1f}" for w, c in r["cold_runs"])
+            + " wall/CPU)" if len(r["cold_runs"]) > 1 else "") + ", "
          f"{r['cold_cpu'] - r['warm_cpu']:.1f} CPU-s of it compiling"
          + ("" if r.get("helper_cpu") is None else
             f"; of the CPU-s {r['helper_cpu']:.1f} in the helper process, "
@@ -258,6 +270,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before", help="git revision to measure beside this checkout")
     ap.add_argument("--repeats", type=int, default=3, help="warm runs per tree (default 3)")
+    ap.add_argument("--colds", type=int, default=1,
+                    help="first runs per tree, each on a new empty cache (default 1)")
     ap.add_argument("--tree", type=Path, default=ROOT,
                     help="source tree measured as 'after' (default: this checkout), e.g. a "
                          "`git archive` export, so that editing the checkout cannot disturb a run")
@@ -286,12 +300,13 @@ def main(argv=None) -> int:
                 print(f"### {label} ({wall:.1f} s wall, {cpu:.1f} CPU-s process)\n")
                 print(kernel_table(json.loads(out.strip().splitlines()[-1])) + "\n")
         return 0
-    print(f"Machine: {machine()}\n")
+    helper = os.environ.get("FLEXSIM_COMPILE_HELPER", "auto")
+    print(f"Machine: {machine()}; FLEXSIM_COMPILE_HELPER={helper}\n")
     with tempfile.TemporaryDirectory(prefix="flexsim-startup-") as tmp:
         work = Path(tmp)
         trees = {"before": export(a.before, work / "before")} if a.before else {}
         trees["after"] = a.tree.resolve()
-        results = measure(trees, a.repeats, work)
+        results = measure(trees, a.repeats, work, a.colds)
     cols = list(results)
     print("| what | " + " | ".join(cols) + (" | ratio |" if len(cols) == 2 else " |"))
     print("|---" * (len(cols) + 1 + (len(cols) == 2)) + "|")

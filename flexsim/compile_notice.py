@@ -2,7 +2,7 @@
 
 The first run after an install (or after an upgrade of numba, a change of the kernel sources,
 a move to another CPU) compiles the kernels of :mod:`flexsim.mbs.kernels` and
-:mod:`flexsim.mbs.joint_kernels` (about a minute); later runs load them from numba's cache in
+:mod:`flexsim.mbs.joint_kernels` (~20 s); later runs load them from numba's cache in
 a fraction of a second. Without a word the run would sit at 0 % meanwhile.
 
 Detection: a listener on numba's ``"numba:compile"`` event (:mod:`numba.core.event`). numba
@@ -23,7 +23,7 @@ import threading
 log = logging.getLogger(__name__)
 
 #: The line shown when the kernels are compiled.
-MESSAGE = "compiling numerical kernels (first run after install only, ~1 min)..."
+MESSAGE = "compiling numerical kernels (first run after install only, ~20 s)..."
 
 #: Modules whose compiled functions trigger the notice (prefixes of ``py_func.__module__``).
 PACKAGES = ("flexsim.",)

@@ -57,7 +57,9 @@ def wanted() -> bool:
     """Whether to use a helper process: ``FLEXSIM_COMPILE_HELPER`` = ``1`` always, ``0``
     never; unset (``auto``): when a second core is free, i.e. the 1-minute load average is
     below the number of cores minus one (on a busy machine the helper would only add its
-    duplicated work, ~8 CPU-s, to the compile: the kernels both need are compiled twice)."""
+    duplicated work, ~3.5 CPU-s of ~18, to the compile: the helpers both need are compiled
+    twice). On an idle 2-core machine it takes the slider crank's compile from ~17.8 CPU-s
+    in one process to ~9.3 in the run beside ~11.9 in the helper (docs/benchmarks-simulator.md)."""
     mode = os.environ.get("FLEXSIM_COMPILE_HELPER", "auto").strip().lower()
     if mode in ("0", "1"):
         return mode == "1"

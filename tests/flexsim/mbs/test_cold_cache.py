@@ -19,8 +19,9 @@ ROOT = Path(__file__).resolve().parents[3]
 SCENE = ROOT / "examples" / "slider_crank" / "model.toml"
 
 
-def _run(out: Path, cache: Path) -> subprocess.CompletedProcess:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
+def _run(out: Path, cache: Path, helper: str = "auto") -> subprocess.CompletedProcess:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT),
+               FLEXSIM_COMPILE_HELPER=helper)
     # 0.3 s of the scene: flexible beams, revolute and prismatic joints, a drive, Coulomb
     # friction and records, i.e. every compiled kernel of flexsim.mbs a run without dense
     # output calls (the constraint kernel compiled by the helper process on the cold run)
@@ -43,16 +44,23 @@ def _datasets(path: Path) -> dict:
 
 
 @pytest.mark.slow
-def test_first_run_with_an_empty_cache_equals_a_warm_run_bit_for_bit(tmp_path):
+@pytest.mark.parametrize("helper", ["0", "1"])  # compiled in the run / partly by the helper
+def test_first_run_with_an_empty_cache_equals_a_warm_run_bit_for_bit(tmp_path, helper):
     cache = tmp_path / "numba-cache"
     cache.mkdir()
     from flexsim import compile_notice
 
     line = f"flexsim: WARNING: {compile_notice.MESSAGE}"
-    cold_run = _run(tmp_path / "cold.h5", cache)
+    cold_run = _run(tmp_path / "cold.h5", cache, helper)
     assert cold_run.stderr.splitlines().count(line) == 1, cold_run.stderr
     compiled = _index(cache)
     assert compiled, "the first run did not fill the numba cache (was it compiled at all?)"
+    # only what the model uses: no screw in the scene, so no screw kernel; and one machine
+    # code file per function (numba numbers a function's specializations .1.nbc, .2.nbc, ...:
+    # a literal argument or a second array layout would add one)
+    code = sorted(p.name for p in cache.rglob("*.nbc"))
+    assert code and not [n for n in code if "screw" in n], code
+    assert [n for n in code if not n.endswith(".1.nbc")] == [], code
     warm_run = _run(tmp_path / "warm.h5", cache)
     assert "compiling" not in warm_run.stderr, warm_run.stderr
     # the warm run loaded everything: no index written again, none added
