@@ -242,9 +242,10 @@ def _position_into(FI, FS, FM, i, x, R, q, FP, FSS, FPHI):  # pragma: no cover -
 
 
 @njit(cache=True)
-def _add_pos_row(B, r, sign, v0, v1, v2, FI, i, s, Phi, R):  # pragma: no cover - compiled
-    """B[r] += sign * v^T dp/du of frame i, ``[v, s x R^T v, Phi^T R^T v]`` (s (3,) and Phi
-    (3, >= nq) of the frame, e.g. rows of the frame cache)."""
+def _add_pos_row(B, r, sign, v0, v1, v2, FI, i, S, PHI, k, R):  # pragma: no cover - compiled
+    """B[r] += sign * v^T dp/du of frame i, ``[v, s x R^T v, Phi^T R^T v]`` with s = S[k] and
+    Phi = PHI[k] (3, >= nq), e.g. the frame cache's rows (indexed, not sliced: a view would
+    cost a reference count per call)."""
     b = FI[i, 0]
     if b < 0:
         return
@@ -252,15 +253,15 @@ def _add_pos_row(B, r, sign, v0, v1, v2, FI, i, s, Phi, R):  # pragma: no cover 
     r0 = R[b, 0, 0] * v0 + R[b, 1, 0] * v1 + R[b, 2, 0] * v2
     r1 = R[b, 0, 1] * v0 + R[b, 1, 1] * v1 + R[b, 2, 1] * v2
     r2 = R[b, 0, 2] * v0 + R[b, 1, 2] * v1 + R[b, 2, 2] * v2
-    sx, sy, sz = s[0], s[1], s[2]
+    sx, sy, sz = S[k, 0], S[k, 1], S[k, 2]
     B[r, vo] += sign * v0
     B[r, vo + 1] += sign * v1
     B[r, vo + 2] += sign * v2
     B[r, vo + 3] += sign * (sy * r2 - sz * r1)
     B[r, vo + 4] += sign * (sz * r0 - sx * r2)
     B[r, vo + 5] += sign * (sx * r1 - sy * r0)
-    for k in range(FI[i, 1]):
-        B[r, vo + 6 + k] += sign * (Phi[0, k] * r0 + Phi[1, k] * r1 + Phi[2, k] * r2)
+    for m in range(FI[i, 1]):
+        B[r, vo + 6 + m] += sign * (PHI[k, 0, m] * r0 + PHI[k, 1, m] * r1 + PHI[k, 2, m] * r2)
 
 
 @njit(cache=True)
@@ -324,10 +325,13 @@ def _coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, G, r):  # pragm
     p2, s2, Phi2, pd2, pq2 = _position(FI, FS, FM, f2, x, R, q, u, with_u)
     d = _axpy(p2, -1.0, p1)
     val = _dot3(an, d)
-    _add_pos_row(G, r, -1.0, an[0], an[1], an[2], FI, f1, s1, Phi1, R)
+    k0 = np.int64(0)  # a run-time row index (a literal 0 would make a second specialization)
+    _add_pos_row(G, r, -1.0, an[0], an[1], an[2], FI, f1, s1.reshape(1, 3),
+                 Phi1.reshape(1, 3, Phi1.shape[1]), k0, R)
     _add_dir_row(G, r, (d[0], d[1], d[2]), FI, FM, f1, (an_b[0], an_b[1], an_b[2]),
                  (an0[0], an0[1], an0[2]), R)
-    _add_pos_row(G, r, 1.0, an[0], an[1], an[2], FI, f2, s2, Phi2, R)
+    _add_pos_row(G, r, 1.0, an[0], an[1], an[2], FI, f2, s2.reshape(1, 3),
+                 Phi2.reshape(1, 3, Phi2.shape[1]), k0, R)
     if with_u:
         dd = _axpy(pd2, -1.0, pd1)
         rate = _dot3(an, dd) + _dot3(d, nd)
@@ -380,8 +384,8 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
                 v0 = 1.0 if m == 0 else 0.0
                 v1 = 1.0 if m == 1 else 0.0
                 v2 = 1.0 if m == 2 else 0.0
-                _add_pos_row(B, r + m, -1.0, v0, v1, v2, FI, f1, FSS[f1], FPHI[f1], R)
-                _add_pos_row(B, r + m, 1.0, v0, v1, v2, FI, f2, FSS[f2], FPHI[f2], R)
+                _add_pos_row(B, r + m, -1.0, v0, v1, v2, FI, f1, FSS, FPHI, f1, R)
+                _add_pos_row(B, r + m, 1.0, v0, v1, v2, FI, f2, FSS, FPHI, f2, R)
                 if with_u:
                     rhs[r + m] = -(FPQ[f2, m] - FPQ[f1, m])
         elif kind == PERP and not with_u:
@@ -391,8 +395,8 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
             d2 = FP[f2, 2] - FP[f1, 2]
             phi[r] = d0 * uu[0] + d1 * uu[1] + d2 * uu[2]
             _add_dir_row(B, r, (d0, d1, d2), FI, FM, f1, u_b, u0, R)
-            _add_pos_row(B, r, -1.0, uu[0], uu[1], uu[2], FI, f1, FSS[f1], FPHI[f1], R)
-            _add_pos_row(B, r, 1.0, uu[0], uu[1], uu[2], FI, f2, FSS[f2], FPHI[f2], R)
+            _add_pos_row(B, r, -1.0, uu[0], uu[1], uu[2], FI, f1, FSS, FPHI, f1, R)
+            _add_pos_row(B, r, 1.0, uu[0], uu[1], uu[2], FI, f2, FSS, FPHI, f2, R)
         elif kind == DOT and not with_u:
             a0, a_b, a = _dir_scalar(FI, FS, FM, f1, V[0:3], R, q)
             b0, b_b, bv = _dir_scalar(FI, FS, FM, f2, V[3:6], R, q)
@@ -414,8 +418,8 @@ def constraint_rows(PI, PV, PD, nrows, FI, FS, FM, x, R, q, u, nv, with_u):  # p
             phi[r] = _dot3(d, uu)
             _add_dir_row(B, r, (d[0], d[1], d[2]), FI, FM, f1, (u_b[0], u_b[1], u_b[2]),
                          (u0[0], u0[1], u0[2]), R)
-            _add_pos_row(B, r, -1.0, uu[0], uu[1], uu[2], FI, f1, FSS[f1], FPHI[f1], R)
-            _add_pos_row(B, r, 1.0, uu[0], uu[1], uu[2], FI, f2, FSS[f2], FPHI[f2], R)
+            _add_pos_row(B, r, -1.0, uu[0], uu[1], uu[2], FI, f1, FSS, FPHI, f1, R)
+            _add_pos_row(B, r, 1.0, uu[0], uu[1], uu[2], FI, f2, FSS, FPHI, f2, R)
             rhs[r] = -(_dot3(_axpy(FPQ[f2], -1.0, FPQ[f1]), uu)
                        + 2.0 * _dot3(_axpy(FPD[f2], -1.0, FPD[f1]), ud) + _dot3(d, uq))
         elif kind != SCREW:  # an angle or slide drive; screw rows: screw_rows
