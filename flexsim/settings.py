@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 #: Registry name of the default integrator.
-DEFAULT_INTEGRATOR = "gen-alpha"
+DEFAULT_INTEGRATOR = "auto"
 #: Default relative tolerance ``rtol`` [-] of adaptive methods.
 DEFAULT_TOLERANCE = 1e-6
 

@@ -25,7 +25,8 @@ REGISTRY: dict[str, type["Integrator"]] = {}
 #: The modules that define the integrators (each registers its classes with :func:`register`
 #: when imported); read on the first look-up, so that a new integrator module is one entry here
 #: and this module imports none of them.
-INTEGRATOR_MODULES = ("flexsim.solvers.genalpha", "flexsim.solvers.index1", "flexsim.solvers.ida")
+INTEGRATOR_MODULES = ("flexsim.solvers.genalpha", "flexsim.solvers.index1", "flexsim.solvers.ida",
+                      "flexsim.solvers.auto")
 
 
 def _registry() -> dict[str, type["Integrator"]]:

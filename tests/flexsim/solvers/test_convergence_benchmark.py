@@ -159,3 +159,95 @@ def test_gen_alpha_run_error_meets_the_bar_at_the_default_tolerance(bench, refer
     assert out.status == "ok", out.message
     errs = cv.errors(times, sig, out)
     assert max(errs.values()) < 1e-4, errs
+
+
+def test_default_settings_meet_1e_4_of_every_signal_range(bench, reference, tmp_path):
+    """Issue 15 bar for "the default": a copy of the benchmark's model file with its
+    ``integrator`` and ``tolerance`` lines removed (what a user gets who gives neither)
+    holds every signal within 1e-4 of its range. The default ``auto`` runs
+    ``radau-index1`` on a model with flexible bodies (flexsim/solvers/auto.py); measured
+    2.5e-6 (the elastic coordinate), 1.5e-7 (the angle)."""
+    from flexsim.model.loader import load_model
+    from flexsim.settings import DEFAULT_INTEGRATOR, DEFAULT_TOLERANCE
+    from flexsim.studies.runs import RunSettings, simulator_runner
+
+    cv, _, _ = bench
+    times, sig = reference
+    text = cv.MODEL.read_text(encoding="utf-8")
+    kept = [ln for ln in text.splitlines() if not ln.startswith(("integrator =", "tolerance ="))]
+    assert len(kept) == len(text.splitlines()) - 2  # both lines were there and are gone
+    path = tmp_path / "pendulum.toml"
+    path.write_text("\n".join(kept) + "\n", encoding="utf-8")
+    model = load_model(path)
+    assert model.simulation.integrator == DEFAULT_INTEGRATOR == "auto"
+    assert model.simulation.tolerance == DEFAULT_TOLERANCE
+    out = simulator_runner(model, RunSettings())
+    assert out.status == "ok", out.message
+    errs = cv.errors(times, sig, out)
+    assert max(errs.values()) < 1e-4, errs
+
+
+def _start_errors(cv, model, sig, times, t_end, **kw):
+    """Per signal: max error over the samples up to ``t_end`` of a run of the benchmark cut
+    at ``t_end``, over the range of the whole reference signal."""
+    from flexsim.studies.runs import RunSettings, simulator_runner
+
+    out = simulator_runner(model, RunSettings(t_end=t_end, **kw))
+    assert out.status == "ok", out.message
+    w = times <= t_end + 1e-12
+    return {n: float(np.max(np.abs(np.interp(times[w], out.time, out.signals[n]) - sig[n][w]))
+                     / np.ptp(sig[n])) for n in cv.SIGNALS}
+
+
+def test_gen_alpha_elastic_error_is_the_truncation_error_of_the_ringing(bench, reference):
+    """Cause of gen-alpha's elastic error at the default tolerance (docs/convergence.md):
+    the rod, released undeformed, rings at ~1.5 kHz (its pinned frequency) with a third of
+    the coordinate's range, decaying within ~10 ms. (a) The adaptive run's elastic error
+    sits there: before 20 ms it is at least 20x its error after 0.1 s (measured 2.0e-3
+    against 1.8e-5). (b) Fixed steps of 16 and 8 us over the first 10 ms (40 and 80 steps
+    per period) converge at order 2 (measured 1.97; bound 1.8: the order of the method,
+    the step sequence is fixed), and the error at 8 us (measured 1.35e-3) is that of the
+    adaptive run, whose steps there are ~8 us. (c) Not numerical damping: rho_inf = 1 (no
+    damping) changes the error at 8 us by 6 % (bound 25 %)."""
+    from flexsim.studies.runs import RunSettings, simulator_runner
+
+    cv, model, _ = bench
+    times, sig = reference
+    q = "bodies.rod.q.1"
+    out = simulator_runner(model, RunSettings(integrator="gen-alpha", tolerance=1e-6))
+    assert out.status == "ok", out.message
+    d = np.abs(np.interp(times, out.time, out.signals[q]) - sig[q]) / np.ptp(sig[q])
+    assert d[times < 0.02].max() > 20 * d[times > 0.1].max(), (d[times < 0.02].max(), d[times > 0.1].max())
+    e16 = _start_errors(cv, model, sig, times, 0.01, integrator="gen-alpha-fixed", step=1.6e-5)[q]
+    e8 = _start_errors(cv, model, sig, times, 0.01, integrator="gen-alpha-fixed", step=8e-6)[q]
+    assert np.log2(e16 / e8) > 1.8, (e16, e8)
+    assert 0.3 < e8 / d[times < 0.02].max() < 3.0
+    e8_undamped = _start_errors(cv, model, sig, times, 0.01, integrator="gen-alpha-fixed", step=8e-6,
+                                options={"rho_inf": 1.0})[q]
+    assert abs(e8_undamped / e8 - 1.0) < 0.25, (e8, e8_undamped)
+
+
+@pytest.mark.parametrize("omega_h", [0.02, 0.08])
+def test_gen_alpha_estimate_is_not_below_its_phase_error_per_step(omega_h):
+    """The local estimate ``h^2 |beta - 1/6| (a_n+1 - a_n)`` does not underestimate: on
+    x'' + x = 0 (amplitude 1, Omega = omega h) it is |beta - 1/6| Omega^3, and the exact
+    phase error per step of gen-alpha (the angle of its amplification matrix's principal
+    eigenvalue against Omega, the exact solution's) is 0.62 of that at rho_inf = 0.8
+    (bounds 0.5-0.75), while its numerical damping per step is below 1e-3 of the phase
+    error. So the elastic error of the benchmark is the phase error of a second-order
+    method adding up coherently over the ~500 steps of the ringing, not a wrong estimate."""
+    from flexsim.solvers.genalpha import coefficients
+
+    am, af, gamma, beta = coefficients(0.8)
+    h = omega_h
+    # unknowns (x, v, a, u') of step n+1 from those of step n: A z1 = B z0
+    A = np.array([[1.0, 0.0, -h * h * beta, 0.0], [0.0, 1.0, -h * gamma, 0.0],
+                  [0.0, 0.0, 1.0 - am, -(1.0 - af)], [1.0, 0.0, 0.0, 1.0]])
+    B = np.array([[1.0, h, h * h * (0.5 - beta), 0.0], [0.0, 1.0, h * (1.0 - gamma), 0.0],
+                  [0.0, 0.0, -am, af], [0.0, 0.0, 0.0, 0.0]])
+    ev = np.linalg.eigvals(np.linalg.solve(A, B))
+    lead = ev[np.argmax(np.abs(ev))]
+    phase = abs(abs(np.angle(lead)) - omega_h)
+    estimate = abs(beta - 1.0 / 6.0) * omega_h ** 3
+    assert 0.5 < phase / estimate < 0.75, phase / estimate
+    assert 1.0 - abs(lead) < 1e-3 * phase
