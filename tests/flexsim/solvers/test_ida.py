@@ -123,3 +123,26 @@ def test_bad_options_name_the_option():
         cls(system, SolverSettings(options={"max_order": 6}))
     with pytest.raises(FlexsimError, match="option 'h_max' must be a positive step"):
         cls(system, SolverSettings(options={"h_max": -1.0}))
+
+
+def test_small_deflection_observed_order(bench):
+    """Observed order in the tolerance, d log(error) / d log(tol), between 1e-6 and 1e-8 on
+    the small-deflection benchmark. Measured: pivot angle 0.97, pivot rate 1.00, elastic
+    coordinate 0.85 (1.36e-4 -> 2.7e-6 of its range). The elastic error is made in the
+    start-up ringing (step-end errors, not the interpolated samples; the same with IDA's
+    own difference-quotient Jacobian, with a finite-difference step 1e-9 instead of 1e-7
+    and with the multipliers' atol 1e6 instead of 1e12: the Jacobian and the GGL
+    multipliers are not the cause; scipy's BDF on the index-1 form gives the same 1.3e-4
+    at 1e-6). Bounds: 0.85 for the mechanism, 0.7 for the elastic coordinate (a variable
+    order, variable step method: the step sequence of another machine may differ)."""
+    from flexsim.studies.runs import RunSettings, simulator_runner
+
+    cv, model, times, sig = bench
+    errs = []
+    for tol in (1e-6, 1e-8):
+        out = simulator_runner(model, RunSettings(integrator="ida", tolerance=tol, max_cpu_time=600))
+        assert out.ok, out.message
+        errs.append(cv.errors(times, sig, out))
+    for name in cv.SIGNALS:
+        slope = np.log10(errs[0][name] / errs[1][name]) / 2.0
+        assert slope > (0.7 if name.startswith("bodies.") else 0.85), f"{name}: {errs[0][name]:.2e} -> {errs[1][name]:.2e}"
