@@ -176,10 +176,11 @@ def is_adaptive(integrator: str) -> bool:
 
 
 def available_integrators() -> list[str]:
-    """Names of the integrator registry."""
+    """Names of the integrator registry, without ``auto`` (it runs one of the others: a
+    sweep would run that method twice)."""
     from flexsim.solvers import available
 
-    return list(available())
+    return [n for n in available() if n != "auto"]
 
 
 def simulation_settings(model, settings: RunSettings):

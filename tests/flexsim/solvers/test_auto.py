@@ -67,3 +67,12 @@ def test_runs_the_chosen_method(rigid):
     a = np.array([r["joints/pivot/position"][0] for _, r in rec_auto])
     b = np.array([r["joints/pivot/position"][0] for _, r in rec_ga])
     assert np.array_equal(a, b)
+
+
+def test_studies_do_not_sweep_auto_twice():
+    """A study's default method list is the registry without ``auto``, which would run
+    radau-index1 or gen-alpha a second time."""
+    from flexsim.studies.runs import available_integrators
+
+    names = available_integrators()
+    assert "auto" not in names and {"gen-alpha", "radau-index1", "ida"} <= set(names)
