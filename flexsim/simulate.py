@@ -182,6 +182,7 @@ def simulate(system, settings, on_output=None, progress=None) -> RunStats:
         if not monitor.bodies:
             monitor = None
         integ = cls(system, ss)
+        name = getattr(integ, "chosen", name)  # "auto": the statistics name the method it chose
         from .solvers.initial import accelerations
 
         _, lam = accelerations(system, 0.0, c, u)

@@ -35,7 +35,7 @@ def test_a_model_file_without_the_keys_gets_the_records_defaults():
     ref = RunSettings(t_end=0.5)
     for f in dataclasses.fields(RunSettings):
         assert getattr(sim, f.name) == getattr(ref, f.name), f.name
-    assert sim.integrator == "gen-alpha" and sim.tolerance == 1e-6 and math.isinf(sim.max_cpu_time)
+    assert sim.integrator == "auto" and sim.tolerance == 1e-6 and math.isinf(sim.max_cpu_time)
 
 
 def test_run_settings_of_a_model_drop_its_physics():

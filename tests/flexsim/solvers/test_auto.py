@@ -63,7 +63,7 @@ def test_runs_the_chosen_method(rigid):
     st_auto, rec_auto = run(point_pendulum(), t_end=0.5, output_step=0.05)
     st_ga, rec_ga = run(point_pendulum(), t_end=0.5, output_step=0.05, integrator="gen-alpha")
     assert st_auto.status == st_ga.status == "ok"
-    assert st_auto.steps == st_ga.steps
+    assert st_auto.steps == st_ga.steps and st_auto.integrator == "gen-alpha"  # the chosen method
     a = np.array([r["joints/pivot/position"][0] for _, r in rec_auto])
     b = np.array([r["joints/pivot/position"][0] for _, r in rec_ga])
     assert np.array_equal(a, b)
