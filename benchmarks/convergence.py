@@ -35,7 +35,7 @@ HERE = Path(__file__).resolve().parent
 MODEL = HERE / "convergence" / "pendulum.toml"
 SIGNALS = ("joints.pivot.position", "joints.pivot.velocity", "bodies.rod.q.1")
 TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
-METHODS = ("radau-index1", "rk45-index1", "bdf-index1", "gen-alpha")
+METHODS = ("radau-index1", "rk45-index1", "bdf-index1", "gen-alpha", "ida")
 
 
 @dataclass(frozen=True)
@@ -172,9 +172,16 @@ def sweep(model, times, sig, methods=METHODS, tolerances=TOLERANCES, budget=300.
     tolerance None is the model file's own settings."""
     from flexsim.studies.runs import RunSettings, simulator_runner
 
+    from flexsim.settings import DEFAULT_INTEGRATOR, DEFAULT_TOLERANCE
+
     rows = []
     out = simulator_runner(model, RunSettings(max_cpu_time=budget))
     rows.append((model.simulation.integrator + " (model file)", None, out.status, out.cpu_time,
+                 int(out.stats.get("steps", 0) or 0), errors(times, sig, out)))
+    # the defaults: the model file without its integrator and tolerance lines
+    out = simulator_runner(model, RunSettings(integrator=DEFAULT_INTEGRATOR, tolerance=DEFAULT_TOLERANCE,
+                                              max_cpu_time=budget))
+    rows.append((f"{DEFAULT_INTEGRATOR} (defaults)", None, out.status, out.cpu_time,
                  int(out.stats.get("steps", 0) or 0), errors(times, sig, out)))
     for m in methods:
         for tol in tolerances:
@@ -275,8 +282,10 @@ coordinates with a revolute-joint constraint, so only the SID data are shared.
 random states (agreement to 1e-9 relative) and checks the model file's settings.
 
 Error of a signal: max over the 2 ms samples of |flexsim - reference| / range of the
-reference signal. The first row uses the model file's settings as they are (no tolerance
-given: `radau-index1`, tolerance 1e-6).
+reference signal. The first row uses the model file's settings as they are (`radau-index1`,
+tolerance 1e-6); the second the defaults, i.e. the model file without its `integrator` and
+`tolerance` lines: `auto` (which runs `radau-index1` on a model with flexible bodies,
+`flexsim/solvers/auto.py`) at tolerance 1e-6.
 
 ## Errors
 
@@ -295,34 +304,46 @@ scale):
 
 ## Reading it
 
+* The bar of issue 15, "with the model file's settings and no tolerance given, every signal
+  within 1e-4 of its range", holds for the model file's settings (first row) and for the
+  defaults (second row: no integrator and no tolerance given); both are tested in
+  `tests/flexsim/solvers/test_convergence_benchmark.py`.
+* Why the default is not plain `gen-alpha` (measured, tested there; `docs/theory-simulator.md`
+  section 5): the rod, released undeformed, rings at ~1.5 kHz (its pinned frequency) with a
+  third of its coordinate's range, decaying within ~10 ms. gen-alpha's elastic error at
+  tolerance 1e-6 (2.0e-3) is made there (1.8e-5 after 0.1 s). It is the method's
+  second-order truncation error of that resolved oscillation: fixed steps of 16, 8 and 4 us
+  over the first 10 ms give 5.3e-3, 1.35e-3 and 3.4e-4 (order 2.0; the adaptive run's steps
+  there are ~8 us); `rho_inf` = 1 (no numerical damping) changes it by 6 %; the local
+  estimate is 1.6 x the phase error of a step (amplification matrix), so it does not
+  underestimate, but the phase errors of the ~500 steps of the ringing add up coherently.
+  Meeting 1e-4 with gen-alpha takes ~2 us steps there: tolerance 1e-9 (1.05e-4 at 1e-8),
+  or its option `run_error` at 1e-6 (3.8e-5, 6 x the steps; tested). `radau-index1` (order 5) meets 2.5e-6 in 418 steps.
+  The mechanism signals are within 1e-4 with gen-alpha at any tolerance of the table.
 * Error weights per coordinate (`flexsim/solvers/weights.py`, `docs/theory-simulator.md`
   section 5.4) are what lets the elastic coordinate converge with the mechanism: its
   absolute tolerance is rtol times the mode's static response to the body's weight
   (5.0e-6 m here), floored at round-off (3e-16 here, below rtol x 5.0e-6 down to 1e-10).
-* The index-1 methods have tolerance proportionality: the error falls about one decade
-  per decade of tolerance (slopes in the table) and every signal, the elastic coordinate
-  included, is below 1e-7 of its range from tolerance 1e-8 (`radau-index1`) or 1e-9
-  (`rk45-index1`) on. `radau-index1` is the cheapest flexsim method at every error below
-  1e-3; `rk45-index1`
-  is held by the stability limit of the 279 Hz mode (about 2200 steps at any tolerance);
-  `bdf-index1` (scipy's, orders 1-5) converges more slowly (slope 0.9 in the elastic
-  coordinate, below 1e-7 only at 1e-10) and at the highest cost.
-* `gen-alpha` is second order in the step; its estimate is a local error per step
-  (`e = h^2 |beta - 1/6| (a_(n+1) - a_n)` against the weights), so the step falls as
-  tol^(1/3) and the global error as tol^(2/3) at best: the observed slopes are 0.3-0.6
-  (at loose tolerances the step bound `h_max` = output step holds the mechanism signals)
-  and at 1e-10 the elastic coordinate is still 5e-6 off. Use it for speed at moderate
-  accuracy, and
-  `radau-index1` for tight answers and references (the precision study's default
-  reference since issue 15).
-* The hand-written 4-state ODE with DOP853 is cheaper than flexsim at equal error (e.g.
-  1.1 CPU-s for 1.8e-8 against `radau-index1`'s 3.3 CPU-s for 2.3e-8): flexsim assembles a
-  general 12-coordinate constrained system. Closing that gap is issue 15's work-precision
-  item (a DAE integrator), not measured further here. CPU times: a shared 2-core machine
+* `radau-index1` and `rk45-index1` have tolerance proportionality: slope ~1 in every signal,
+  the elastic coordinate included, below 1e-7 of its range from tolerance 1e-8
+  (`radau-index1`) or 1e-9 (`rk45-index1`) on. `rk45-index1` is held by the stability limit
+  of the stiff mode (about 2200 steps at any tolerance); `bdf-index1` (scipy's, orders 1-5)
+  converges more slowly in the elastic coordinate and at the highest cost.
+* `ida` (SUNDIALS, variable-order BDF on the GGL form) costs about what `radau-index1` costs
+  at equal error (e.g. 2.7e-6 at 1e-8 against radau's 2.5e-6 at 1e-6, ~1 CPU-s each) and
+  converges in the mechanism at slope ~1; its elastic coordinate converges at a lower slope
+  (0.85 between 1e-6 and 1e-8, tested), below 1e-7 of its range at 1e-10. The error is BDF's own in the start-up ringing (scipy's BDF
+  leaves the same at 1e-6), not the GGL form, the Jacobian, the multipliers' weights or the
+  interpolated samples (each examined, `docs/theory-simulator.md` section 5.5). At the
+  default tolerance it misses the bar in the elastic coordinate, so `auto` does not choose it.
+* `gen-alpha` is second order in the step and its estimate is a local error per step, so the
+  step falls as tol^(1/3) and the global error as tol^(2/3) at best; at loose tolerances the
+  step bound `h_max` = output step holds the mechanism signals at their 2 ms error
+  (250 steps of 0.1 x the tolerance each). Use it for speed at moderate accuracy (the
+  shipped scenes name it: there it is 2.5-4.5 x faster than `radau-index1`).
+* The hand-written 4-state ODE with DOP853 is cheaper than flexsim at equal error: flexsim
+  assembles a general 12-coordinate constrained system. CPU times: a shared 2-core machine
   under heavy load (several runs at once), so compare them within this table only.
-* With the model file's settings (`radau-index1`, tolerance 1e-6, first row) every signal
-  is within 1e-4 of its range (the issue's bar; tested in
-  `tests/flexsim/solvers/test_convergence_benchmark.py`).
 """
 
 
@@ -350,7 +371,6 @@ def main(argv=None) -> None:
                     rows.append((r[0], r[1], r[2], r[3], r[4], {k: float(v) for k, v in r[5].items()}))
         order = {m: i for i, m in enumerate(METHODS)}
         rows.sort(key=lambda r: (-1, 0.0) if r[1] is None else (order.get(r[0], len(order)), -r[1]))
-        rows = [r for i, r in enumerate(rows) if r[1] is not None or i == 0]
     elif args.quick:
         rows = sweep(model, times, sig, methods=("radau-index1", "gen-alpha"), tolerances=(1e-4, 1e-6, 1e-8))
     else:
