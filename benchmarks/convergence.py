@@ -243,7 +243,8 @@ def write(rows, ref_cpu, dop_rows, out_dir: Path) -> None:
     lines = ["| method | tolerance | status | CPU [s] | steps | " + " | ".join(f"`{n}`" for n in SIGNALS) + " |",
              "|---|---|---|---|---|" + "---|" * len(SIGNALS)]
     for m, tol, st, cpu, steps, errs in rows:
-        lines.append(f"| {m} | {'model' if tol is None else f'{tol:.0e}'} | {st} | {cpu:.2f} | {steps} | "
+        tcell = f"{tol:.0e}" if tol is not None else ("default" if m.endswith("(defaults)") else "model")
+        lines.append(f"| {m} | {tcell} | {st} | {cpu:.2f} | {steps} | "
                      + " | ".join(f"{errs[n]:.1e}" for n in SIGNALS) + " |")
     slope_lines = ["| method | " + " | ".join(f"`{n}`" for n in SIGNALS) + " |",
                    "|---|" + "---|" * len(SIGNALS)]
@@ -330,9 +331,9 @@ scale):
   of the stiff mode (about 2200 steps at any tolerance); `bdf-index1` (scipy's, orders 1-5)
   converges more slowly in the elastic coordinate and at the highest cost.
 * `ida` (SUNDIALS, variable-order BDF on the GGL form) costs about what `radau-index1` costs
-  at equal error (e.g. 2.7e-6 at 1e-8 against radau's 2.5e-6 at 1e-6, ~1 CPU-s each) and
-  converges in the mechanism at slope ~1; its elastic coordinate converges at a lower slope
-  (0.85 between 1e-6 and 1e-8, tested), below 1e-7 of its range at 1e-10. The error is BDF's own in the start-up ringing (scipy's BDF
+  at equal error (e.g. 2.7e-6 at 1e-8 against radau's 2.5e-6 at 1e-6, ~1 CPU-s each); in
+  the mechanism it converges at slope ~1 between 1e-6 and 1e-8 (0.9 over the table), its
+  elastic coordinate at 0.85 (tested), below 1e-7 of its range at 1e-10. The error is BDF's own in the start-up ringing (scipy's BDF
   leaves the same at 1e-6), not the GGL form, the Jacobian, the multipliers' weights or the
   interpolated samples (each examined, `docs/theory-simulator.md` section 5.5). At the
   default tolerance it misses the bar in the elastic coordinate, so `auto` does not choose it.
