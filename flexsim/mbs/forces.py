@@ -18,13 +18,25 @@ locates their zeros in time (see docs/theory-simulator.md). Smooth elements retu
 empty array (the default). ``switching`` must not add forces and needs only
 positions and velocities (no multipliers, no Jacobians).
 
-Friction (Coulomb, regularized)
--------------------------------
-``F = -F_c * tanh(v / v_reg)`` with ``F_c = mu * N (* radius) + F0``: smooth,
-so Newton and the error control see a steep but continuous law (at |v| = 3 v_reg
-the force is 99.5 % of F_c). ``N`` is the magnitude of the joint's reaction
-force perpendicular to the axis, taken from the current Lagrange multipliers
-(implicit in gen-alpha; from the last evaluated multipliers in the index-1 form).
+Friction (Coulomb: exact with located slip reversals, or regularized)
+---------------------------------------------------------------------
+``F_c = mu * N (* radius) + F0``, where ``N`` is the magnitude of the joint's reaction
+force perpendicular to the axis, taken from the current Lagrange multipliers (implicit
+in gen-alpha; converged fixed-point passes in the index-1 form).
+
+- ``v_reg > 0``: ``F = -F_c * tanh(v / v_reg)``, smooth, so Newton and the error control
+  see a steep but continuous law (at |v| = 3 v_reg the force is 99.5 % of F_c); a slip
+  reversal is smeared over ``|v| < 3 v_reg``.
+- ``v_reg = 0`` (exact Coulomb law in slip): ``F = -F_c * sign(v)``. The switching
+  function is the relative velocity ``v`` [m/s or rad/s] itself, so every adaptive method
+  stops its step at a reversal (``v`` through zero) and continues with the other sign;
+  between reversals the law is smooth and the friction force converges at the method's
+  order (tests/flexsim/mbs/test_friction_exact.py). ``Friction(..., v_reg=0)`` is a
+  :class:`CoulombFriction` (only it has switching functions, so a regularized law costs
+  the solvers no switching evaluations). Sticking (the joint at rest while the other
+  forces on it stay below the static limit) is not modelled by this law: a joint that
+  would stick has its velocity pushed back and forth across zero, every crossing a
+  located switch.
 """
 
 from __future__ import annotations
@@ -209,13 +221,22 @@ class BumpStop(ForceElement):
 
 
 class Friction(ForceElement):
-    """Regularized Coulomb friction in a revolute or prismatic joint (see module doc)."""
+    """Coulomb friction in a revolute or prismatic joint, regularized (``v_reg > 0``) or
+    exact in slip with located reversals (``v_reg = 0``); see the module doc."""
 
     uses_lambda = True
 
+    def __new__(cls, *args, **kwargs):
+        # v_reg = 0 (5th argument or keyword) selects the exact law, the class with switching
+        # functions; unpickling calls __new__ without arguments.
+        v_reg = kwargs.get("v_reg", args[4] if len(args) > 4 else None)
+        if cls is Friction and v_reg is not None and v_reg == 0:
+            cls = CoulombFriction
+        return super().__new__(cls)
+
     def __init__(self, name, joint, coefficient=0.0, force=0.0, v_reg=1e-3, radius=None):
-        if v_reg <= 0:
-            raise FlexsimError(f"friction {name!r}: v_reg must be positive")
+        if not v_reg >= 0:
+            raise FlexsimError(f"friction {name!r}: v_reg must be >= 0 (0: exact Coulomb law), got {v_reg!r}")
         self.name, self.joint = name, joint
         self.mu, self.F0, self.v_reg = float(coefficient), float(force), float(v_reg)
         self.radius = radius
@@ -230,14 +251,73 @@ class Friction(ForceElement):
             raise FlexsimError(f"friction {self.name!r}: a {j.type} joint with a coefficient "
                                "needs a radius [m]")
 
-    def apply(self, ev):
-        _, xd = ev.joint_coordinate(self.joint)
+    def coulomb_force(self, ev) -> float:
+        """``F_c = mu N (* radius) + F0`` [N or N m] at the state (and multipliers) of ``ev``."""
         Fc = self.F0
         if self.mu:
             Fc += self.mu * ev.normal_force(self.joint) * (self.radius or 1.0)
-        tau = -Fc * np.tanh(xd / self.v_reg)
+        return Fc
+
+    def apply(self, ev):
+        _, xd = ev.joint_coordinate(self.joint)
+        tau = -self.coulomb_force(ev) * np.tanh(xd / self.v_reg)
         ev.add_joint_force(self.joint, tau)
         return np.array([tau])
+
+
+class CoulombFriction(Friction):
+    """Exact Coulomb law in slip, ``F = -F_c sign(v)`` (``Friction`` with ``v_reg = 0``):
+    its switching function is the relative velocity, so the adaptive methods stop their
+    step at every slip reversal (module doc).
+
+    Mode freezing (integrators whose ``freezes_switch_modes`` is set, the implicit
+    gen-alpha: ``system.freeze_switch_modes``): the sign is that of the velocity at the last
+    accepted state (the solvers report it, :meth:`accepted`), not at the trial state, so a
+    step that crosses a reversal
+    integrates the old law to its end (a smooth step, whose switching function has its
+    zero where the old law's velocity has it) and an implicit step never has to solve a
+    law that jumps inside it (an implicit step across the jump has no solution: gen-alpha
+    on a block on a ramp located the reversal 5e-4 s late, the velocity then 1.6e-3 m/s
+    off at any tolerance). The step that lands just past the reversal is accepted with the
+    new sign, and the solvers restart from it with the new law. Where the sign is not
+    known (at the start of a run, or at rest) the trial state's sign is used. The index-1
+    methods and IDA take the trial state's sign (their steps across a reversal fail their
+    error or Newton test and are cut until the root is bracketed and located; freezing
+    there would hand the first stage after a switch the old law, which their call order
+    evaluates before the accepted state is reported).
+    """
+
+    wants_accept = True
+    #: the force jumps at the switch (gen-alpha then lands on it to the tolerance)
+    switch_jumps = True
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._mode = 0.0            # sign of the slip velocity at the last accepted state
+        self._t_accepted = -np.inf  # its time [s]
+
+    def accepted(self, ev) -> None:
+        """Freeze the sign of the slip velocity of the accepted state ``ev`` (a new run,
+        whose time starts before the last accepted one, starts unfrozen)."""
+        _, xd = ev.joint_coordinate(self.joint)
+        if ev.t < self._t_accepted:
+            self._mode = 0.0
+        self._t_accepted = ev.t
+        if xd:
+            self._mode = float(np.sign(xd))
+
+    def apply(self, ev):
+        _, xd = ev.joint_coordinate(self.joint)
+        frozen = self._mode and ev.t >= self._t_accepted and getattr(ev.s, "freeze_switch_modes", False)
+        sign = self._mode if frozen else float(np.sign(xd))
+        tau = -self.coulomb_force(ev) * sign
+        ev.add_joint_force(self.joint, tau)
+        return np.array([tau])
+
+    def switching(self, ev) -> np.ndarray:
+        """The relative velocity [m/s or rad/s] of the joint's first coordinate: a reversal is its zero."""
+        _, xd = ev.joint_coordinate(self.joint)
+        return np.array([0.0 if xd is None else float(xd)])
 
 
 class Load(ForceElement):

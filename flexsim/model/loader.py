@@ -710,4 +710,4 @@ def _friction(sec: Section, name: str, joints) -> FrictionSpec:
                         + ", ".join(types_where(lambda t: t.friction == "pin")) + ")",
                         "radius")
     return FrictionSpec(name, joint.name, coefficient, force,
-                        sec.number("v_reg", 1e-3, unit="m/s or rad/s", positive=True), radius)
+                        sec.number("v_reg", 1e-3, unit="m/s or rad/s", nonnegative=True), radius)

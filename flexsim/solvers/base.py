@@ -121,9 +121,13 @@ class Integrator(abc.ABC):
     adaptive = False
     #: option name -> kind ("number", "integer", "bool" or a tuple of allowed strings)
     OPTIONS: dict = {}
+    #: whether nonsmooth force laws keep the mode of the last accepted state inside a step
+    #: (``system.freeze_switch_modes``, read by flexsim.mbs.forces.CoulombFriction)
+    freezes_switch_modes = False
 
     def __init__(self, system, settings: SolverSettings):
         self.system = system
+        system.freeze_switch_modes = self.freezes_switch_modes
         self.settings = settings
         self.counters = Counters()
         opts = dict(settings.options)

@@ -100,6 +100,10 @@ class GenAlpha(Integrator):
                "project_velocities": "bool", "extrapolate": "bool", "dense_output": "bool",
                "events": "bool", "run_error": "bool"}
 
+    #: a nonsmooth law keeps its mode (e.g. friction's sign) of the step start over the step
+    #: (docs/theory-simulator.md section 5.1): an implicit step across a jump has no solution
+    freezes_switch_modes = True
+
     def __init__(self, system, settings):
         super().__init__(system, settings)
         o = self.options
@@ -272,6 +276,7 @@ class GenAlpha(Integrator):
         last_reason = ""
         t_stop = float(touts[-1])
         g = s.switching(t, c, u) if self.events else np.zeros(0)
+        self._jump_switches = any(getattr(f, "switch_jumps", False) for f in s.switching_forces)
         seek = None  # (t, g, tolerance [s], tries) at the end of a step that crossed a switch
         while k_out < len(touts):
             self.check_budget(t)
@@ -383,7 +388,13 @@ class GenAlpha(Integrator):
         if not cross.any():
             return seek, "smooth"
         th = float((g0[cross] / (g0[cross] - g1[cross])).min())
-        tol, tries = (max(EVENT_REL * h, 4.0 * self.h_min), 0) if seek is None else seek[2:]
+        # A law that jumps at its switch (exact Coulomb friction: ``switch_jumps``): the
+        # crossing step's error (its length x the force jump) must follow the tolerance too;
+        # at a step capped by the output step, EVENT_REL alone left a friction reversal's
+        # velocity error at 1.7e-5 m/s over tolerances 1e-4 .. 1e-8. (Continuous laws keep
+        # EVENT_REL: on the damped stop, landings of 1e-8 x h cost the rebound accuracy.)
+        rel = min(EVENT_REL, self.tol) if self._jump_switches else EVENT_REL
+        tol, tries = (max(rel * h, 4.0 * self.h_min), 0) if seek is None else seek[2:]
         if h > 2.0 * tol and tries < EVENT_MAX_TRIES:
             return (t + h, g1, tol, tries + 1), "reject"
         self.counters.events += 1
