@@ -23,12 +23,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-#: Scenario length [s] per scene for the sweeps (None: the scene's own t_end): long enough to show
-#: the scene's physics -- one crank turn, the rotor run-up, the engine's start, the whole buckling ramp.
-T_END = {"slider_crank": 5.0, "helicopter_rotor": 6.0, "engine": 0.5, "beam_buckling": None}
+#: Scenario length of the sweeps: each model file's ``[outputs] study_t_end`` (the studies' own
+#: default; none: the scene's t_end), long enough to show the scene's physics -- one crank turn,
+#: the rotor run-up, the engine's start, the whole buckling ramp.
 #: Scene order (cheapest first).
 ORDER = ["slider_crank", "helicopter_rotor", "beam_buckling", "engine"]
-INTEGRATORS = ["gen-alpha", "gen-alpha-fixed", "rk45-index1", "radau-index1", "bdf-index1"]
+INTEGRATORS = ["gen-alpha", "gen-alpha-fixed", "rk45-index1", "radau-index1", "bdf-index1", "ida"]
 STABILITY_METHODS = INTEGRATORS + ["rk45-index1:stabilization=none", "rk45-index1:stabilization=baumgarte"]
 
 
@@ -78,6 +78,7 @@ def update_docs(out: Path, docs: Path = ROOT / "docs") -> None:
 def main(argv=None) -> int:
     import flexsim
     from flexsim.errors import FlexsimError
+    from flexsim.studies.executor import StudyRuns
     from flexsim.studies.modes import modes_study, write_modes
     from flexsim.studies.precision import precision_study, write_precision
     from flexsim.studies.runs import RunSettings, scene_name
@@ -89,6 +90,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "docs" / "figures" / "studies"))
     ap.add_argument("--t-end", type=float, help="shorter scenario [s] (default: the scene's)")
     ap.add_argument("--budget", type=float, default=20.0, help="CPU budget [s] per run")
+    ap.add_argument("--reference-budget", type=float, default=1200.0,
+                    help="CPU budget [s] of each reference run (the study's default with its 120 s runs)")
     ap.add_argument("--tol", type=float, default=1e-2, help="model-order tolerance")
     ap.add_argument("--quick", action="store_true",
                     help="fewer settings: tolerances 1e-3 .. 1e-6, stability 1e-2, 1e-4, 1e-6 (steps 8h, 2h, h/2)")
@@ -106,7 +109,7 @@ def main(argv=None) -> int:
     for path in models:
         name = scene_name(path)
         spec = flexsim.load(path).spec
-        t_end = args.t_end if args.t_end is not None else T_END.get(name)
+        t_end = args.t_end if args.t_end is not None else spec.outputs.study_t_end
         t0 = time.time()
         common = dict(budget=args.budget, cache_dir=out / "cache", t_end=t_end, name=name, signals=scored_signals(spec, name))
         prec_tols = [1e-3, 1e-4, 1e-5, 1e-6] if args.quick else None
@@ -115,7 +118,14 @@ def main(argv=None) -> int:
         stab_steps = [8 * h, 2 * h, h / 2] if args.quick else None
         try:
             if "precision" in args.studies:
-                st = precision_study(spec, integrators=INTEGRATORS, tolerances=prec_tols, **common)
+                # the work-precision charts score every signal of the model file, as
+                # `flexsim study precision` does by default (the reference is radau-index1 at
+                # 1e-10: a friction force that reverses and the modal amplitudes converge)
+                # (every run is kept in <out>/cache/runs: a re-run redraws the charts from them)
+                with StudyRuns(cache_dir=out / "cache" / "runs", resume=True) as runs:
+                    st = precision_study(spec, integrators=INTEGRATORS, tolerances=prec_tols,
+                                         reference_budget=args.reference_budget, runs=runs,
+                                         **{**common, "signals": None})
                 print(name, "precision:", write_precision(st, out)["png"], f"{time.time() - t0:.0f} s wall", flush=True)
             if "stability" in args.studies:
                 m = stability_study(spec, integrators=STABILITY_METHODS, tolerances=stab_tols, steps=stab_steps,

@@ -477,10 +477,12 @@ class SignalSpec:
 
 @dataclass(frozen=True, eq=False)
 class OutputSpec:
-    """``[outputs]``: requested signals and whether to plot them."""
+    """``[outputs]``: requested signals and whether to plot them; ``study_t_end`` [s], the
+    end time the speed/accuracy studies use by default (None: ``[simulation] t_end``)."""
 
     signals: tuple[SignalSpec, ...] = ()
     plot: bool = False
+    study_t_end: float | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -56,9 +56,34 @@ def signal_errors(run: RunOutcome, ref: RunOutcome, signals: Sequence[str]) -> d
     return out
 
 
+#: Signal groups of the study charts: a signal of a flexible body's deformation (its modal
+#: coordinates and rates, node displacements, stresses) is elastic; every other one (joints,
+#: rigid-body motion, force elements) belongs to the mechanism.
+MECHANISM, ELASTIC = "mechanism signals", "elastic signals"
+
+
+def is_elastic_signal(name: str) -> bool:
+    """Whether signal ``name`` measures deformation (``bodies.B.q.K``, ``bodies.B.qd.K``,
+    ``bodies.B.node.N.displacement.x``, any ``stress``), not the mechanism's motion or forces."""
+    parts = name.split(".")
+    return (len(parts) >= 3 and parts[0] == "bodies" and parts[2] in ("q", "qd", "node")) or "stress" in name
+
+
+def signal_groups(signals: Sequence[str]) -> dict[str, tuple[str, ...]]:
+    """The signals split into :data:`MECHANISM` and :data:`ELASTIC` (in their order; empty groups left out)."""
+    groups = {MECHANISM: tuple(s for s in signals if not is_elastic_signal(s)),
+              ELASTIC: tuple(s for s in signals if is_elastic_signal(s))}
+    return {k: v for k, v in groups.items() if v}
+
+
 def worst(errors: Mapping[str, float]) -> float:
     """The largest error of a run (``inf`` if there are none)."""
     return max(errors.values()) if errors else math.inf
+
+
+def worst_of(attribute: str, doc: str) -> property:
+    """A read-only property: :func:`worst` of the per-signal errors held in ``attribute``."""
+    return property(lambda self: worst(getattr(self, attribute)), doc=doc)
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,16 +103,14 @@ class Reference:
         of the reference's own error (errors below it are not resolved).
     """
 
+    #: the reference's error estimate: the largest self error over the signals
+    floor = worst_of("self_error", "Largest self error over the signals.")
+
     outcome: RunOutcome
     check: RunOutcome
     settings: RunSettings
     check_settings: RunSettings
     self_error: Mapping[str, float]
-
-    @property
-    def floor(self) -> float:
-        """Largest self error over the signals."""
-        return worst(self.self_error)
 
 
 class ReferenceCache:

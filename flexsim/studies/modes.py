@@ -31,9 +31,9 @@ import numpy as np
 
 from flexsim.errors import FlexsimError
 
-from .metrics import signal_errors, worst
-from .output import (atomic_write_text, finish_chart, fmt_error, machine_info, markdown_table, write_csv,
-                     write_json)
+from .metrics import signal_errors, signal_groups, worst
+from .output import (atomic_write_text, finish_study_chart, fmt_error, machine_info, markdown_table, study_files,
+                     write_csv, write_json)
 from .executor import StudyRuns, study_runs
 from .runs import RunOutcome, RunSettings, checked_signals, scene_name, simulator_runner
 from .variants import load_variant, read_model_data, variant_data
@@ -99,6 +99,9 @@ class OrderStep:
     cpu_time: float
     error_vs_full: float  # relative max-norm against the full model
     change: float         # against the previous model of the "modes" stage (nan otherwise)
+    #: per signal: the error against the full model and the change (the chart's panels)
+    errors_vs_full: Mapping[str, float] = field(default_factory=dict)
+    changes: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -182,19 +185,24 @@ def order_search(candidates: Mapping[str, Sequence[ModeCandidate]], evaluate: Ca
         raise FlexsimError(f"the full model failed: {full_out.message}")
     names = checked_signals(full_out.signals, signals)
 
-    def err(out: RunOutcome, ref: RunOutcome) -> float:
-        return worst(signal_errors(out, ref, names)) if out.ok else math.inf
+    def errs(out: RunOutcome, ref: RunOutcome) -> dict[str, float]:
+        return signal_errors(out, ref, names) if out.ok else {n: math.inf for n in names}
 
-    full = OrderStep("full", full_order, "all modes, second order", full_out.status, full_out.cpu_time, 0.0, math.nan)
+    def err(out: RunOutcome, ref: RunOutcome) -> float:
+        return worst(errs(out, ref))
+
+    full = OrderStep("full", full_order, "all modes, second order", full_out.status, full_out.cpu_time, 0.0,
+                     math.nan, {n: 0.0 for n in names})
     steps = [full]
     matters: dict[str, float] = {}
     so = dict(all_on)
     for b, order, out in zip(bodies, first_order, fo_outs):
-        e = err(out, full_out)
+        per = errs(out, full_out)
+        e = worst(per)
         matters[b] = e
         so[b] = not e <= tol
         steps.append(OrderStep(f"first-order {b}", order, f"{b} without second-order terms", out.status,
-                               out.cpu_time, e, math.nan))
+                               out.cpu_time, e, math.nan, per))
     ladder = sorted((c for b in bodies for c in candidates[b]), key=lambda c: c.frequency)
     kept: dict[str, list] = {b: [] for b in bodies}
 
@@ -206,7 +214,8 @@ def order_search(candidates: Mapping[str, Sequence[ModeCandidate]], evaluate: Ca
     if not out.ok:
         # Zero modes does not hold for some body: start from every body's lowest mode.
         log.info("the rigid model failed (%s); starting from each body's lowest mode", out.message)
-        steps.append(OrderStep("modes", order, added, out.status, out.cpu_time, math.inf, math.nan))
+        steps.append(OrderStep("modes", order, added, out.status, out.cpu_time, math.inf, math.nan,
+                               {n: math.inf for n in names}))
         for b in bodies:
             first = min(candidates[b], key=lambda c: c.frequency)
             kept[b].append(first.key)
@@ -227,8 +236,10 @@ def order_search(candidates: Mapping[str, Sequence[ModeCandidate]], evaluate: Ca
     first_quiet: OrderStep | None = None
     quiet = 0
     while True:
-        change = err(prev_out, out) if prev_out is not None and out.ok else math.nan
-        step = OrderStep("modes", order, added, out.status, out.cpu_time, err(out, full_out), change)
+        changes = errs(prev_out, out) if prev_out is not None and out.ok else {}
+        change = worst(changes) if changes else math.nan
+        per = errs(out, full_out)
+        step = OrderStep("modes", order, added, out.status, out.cpu_time, worst(per), change, per, changes)
         steps.append(step)
         if chosen is None and prev_step is not None:
             if change <= tol:
@@ -349,42 +360,52 @@ def body_changes(table: Mapping, spec, keys: Sequence, second_order: bool) -> di
 
 
 def plot_modes(study: ModesStudy, path) -> Path:
-    """Error against the full model and change per added mode, against model size."""
+    """Error against the full model and change per added mode, against model size; one
+    panel per signal group (mechanism, elastic: :func:`~flexsim.studies.metrics.signal_groups`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     ladder = [s for s in study.steps if s.stage == "modes"]
-    fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    groups = signal_groups(study.signals)
+    fig, axes = plt.subplots(1, len(groups), figsize=(6.2 * len(groups) + 1.3, 5.0), squeeze=False)
     floor = 1e-12
     x = [s.order.size for s in ladder]
-    ax.semilogy(x, [max(s.error_vs_full, floor) if math.isfinite(s.error_vs_full) else np.nan for s in ladder],
-                "o-", label="error against the full model")
-    ax.semilogy(x, [max(s.change, floor) if math.isfinite(s.change) else np.nan for s in ladder], "s--",
-                label="change from the previous model")
-    for s in ladder:
-        if s.added.startswith("+ "):
-            ax.annotate(s.added[2:], (s.order.size, max(s.error_vs_full, floor)), fontsize=6,
-                        textcoords="offset points", xytext=(3, 4), rotation=20)
-    fo = [s for s in study.steps if s.stage.startswith("first-order")]
-    for s in fo:
-        ax.semilogy([s.order.size], [max(s.error_vs_full, floor) if math.isfinite(s.error_vs_full) else np.nan],
-                    "x", ms=9, label=s.added)
-    ax.axhline(study.tol, color="grey", ls=":", label=f"tol = {study.tol:g}")
-    ax.axvline(study.chosen.order.size, color="green", ls="--", lw=0.8,
-               label=f"chosen: {study.chosen.order.size} modes")
-    ax.set_xlabel("model size [number of modes]")
-    ax.set_ylabel("max error / signal range [-]")
-    ax.set_title(f"Model order: {study.model}", fontsize=10)
-    return finish_chart(fig, ax, path, f"signals: {', '.join(study.signals)}\nmachine: {study.machine}",
-                        legend_size=7)
+
+    def of(values: Mapping[str, float], total: float, names) -> float:
+        # per-group worst; steps stored without per-signal values keep their overall number
+        v = worst({n: values[n] for n in names if n in values}) if values else total
+        return max(v, floor) if math.isfinite(v) else np.nan
+
+    for ax, (group, names) in zip(axes[0], groups.items()):
+        ax.semilogy(x, [of(s.errors_vs_full, s.error_vs_full, names) for s in ladder], "o-",
+                    label="error against the full model")
+        ax.semilogy(x, [of(s.changes, s.change, names) for s in ladder], "s--",
+                    label="change from the previous model")
+        for s in ladder:
+            y = of(s.errors_vs_full, s.error_vs_full, names)
+            if s.added.startswith("+ ") and math.isfinite(y):
+                ax.annotate(s.added[2:], (s.order.size, y), fontsize=6, textcoords="offset points",
+                            xytext=(3, 4), rotation=20)
+        for s in (s for s in study.steps if s.stage.startswith("first-order")):
+            ax.semilogy([s.order.size], [of(s.errors_vs_full, s.error_vs_full, names)], "x", ms=9,
+                        label=s.added)
+        ax.axhline(study.tol, color="grey", ls=":", label=f"tol = {study.tol:g}")
+        ax.axvline(study.chosen.order.size, color="green", ls="--", lw=0.8,
+                   label=f"chosen: {study.chosen.order.size} modes")
+        ax.set_xlabel("model size [number of modes]")
+        ax.set_ylabel("max error / signal range [-]")
+        ax.set_title(f"{group} ({len(names)})" if len(groups) > 1 else f"Model order: {study.model}",
+                     fontsize=10)
+    if len(groups) > 1:
+        fig.suptitle(f"Model order: {study.model}")
+    return finish_study_chart(fig, axes[0], path, study, legend_size=7)
 
 
 def write_modes(study: ModesStudy, directory, stem: str | None = None) -> dict[str, Path]:
     """Write ``<stem>.csv``, ``.json``, ``.md`` and ``.png`` into ``directory``."""
-    directory = Path(directory)
-    stem = stem or f"modes-{study.model}"
+    directory, stem = study_files(directory, stem, f"modes-{study.model}")
     rows = study.rows()
     cols = ["stage", "size", "model", "added", "status", "cpu_time", "error_vs_full", "change"]
     c, f = study.chosen, study.full

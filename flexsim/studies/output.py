@@ -223,16 +223,31 @@ def write_study_html(path: str | os.PathLike, title: str, charts: Sequence[tuple
 
 
 def finish_chart(fig, ax, path: str | os.PathLike, footer: str, legend_size: int = 8) -> Path:
-    """Grid, legend and footer (signals, machine) of a study chart; saved as PNG and closed."""
+    """Grid, legend and footer (signals, machine) of a study chart; saved as PNG and closed.
+
+    ``ax``: one axes or a sequence of them (panels, each with its grid and legend)."""
     import matplotlib.pyplot as plt
 
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=legend_size)
+    for a in np.atleast_1d(ax).ravel():
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=legend_size)
     fig.text(0.01, 0.01, footer, fontsize=6)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     out = save_figure(fig, path)
     plt.close(fig)
     return out
+
+
+def finish_study_chart(fig, ax, path: str | os.PathLike, study, legend_size: int = 8) -> Path:
+    """:func:`finish_chart` with the footer every study chart carries: the signals scored
+    (``study.signals``) and the machine the study ran on (``study.machine``)."""
+    return finish_chart(fig, ax, path, f"signals: {', '.join(study.signals)}\nmachine: {study.machine}",
+                        legend_size=legend_size)
+
+
+def study_files(directory: str | os.PathLike, stem: str | None, default: str) -> tuple[Path, str]:
+    """The output directory and file stem of a study's files (``stem`` or ``default``)."""
+    return Path(directory), stem or default
 
 
 def _cell(v: Any) -> Any:

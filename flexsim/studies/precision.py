@@ -20,8 +20,10 @@ from typing import Callable, Mapping, Sequence
 
 from flexsim.errors import FlexsimError
 
-from .metrics import Reference, ReferenceCache, compute_reference, signal_errors, worst
-from .output import finish_chart, fmt_error, machine_info, markdown_table, write_csv, write_json
+from .metrics import (Reference, ReferenceCache, compute_reference, signal_errors, signal_groups, worst,
+                      worst_of)
+from .output import (finish_study_chart, fmt_error, machine_info, markdown_table, study_files, write_csv,
+                     write_json)
 from .executor import StudyRuns, study_runs
 from .runs import Method, RunSettings, is_adaptive, parse_method, scene_name, simulator_runner
 
@@ -74,10 +76,7 @@ class PrecisionPoint:
     steps: int
     errors: Mapping[str, float]
 
-    @property
-    def error(self) -> float:
-        """Largest error over the signals."""
-        return worst(self.errors)
+    error = worst_of("errors", "Largest error over the signals.")
 
 
 @dataclass(frozen=True)
@@ -106,22 +105,28 @@ class PrecisionStudy:
     reference_self_error: Mapping[str, float] = field(default_factory=dict)
     reference_cpu_time: float = math.nan
     machine: str = ""
+    #: end time [s] of every run (nan: not known, the runner's default)
+    t_end: float = math.nan
 
     def methods(self) -> list[str]:
         return list(dict.fromkeys(p.method for p in self.points))
 
     def rows(self) -> list[dict]:
         rows = []
+        groups = signal_groups(self.signals)
         for p in self.points:
             r = {"method": p.method, "setting_name": p.setting_name, "setting": p.setting,
                  "status": p.status, "cpu_time": p.cpu_time, "steps": p.steps, "error": p.error,
                  "resolved": p.error > 3.0 * self.reference_floor, "message": p.message}
+            r.update({f"error_{g.split()[0]}": worst({n: p.errors.get(n, math.inf) for n in names})
+                      for g, names in groups.items()})
             r.update({f"error[{s}]": p.errors.get(s, math.inf) for s in self.signals})
             rows.append(r)
         return rows
 
     def columns(self) -> list[str]:
         return (["method", "setting_name", "setting", "status", "cpu_time", "steps", "error", "resolved"]
+                + [f"error_{g.split()[0]}" for g in signal_groups(self.signals)]
                 + [f"error[{s}]" for s in self.signals] + ["message"])
 
     def cheapest(self, error: float) -> PrecisionPoint | None:
@@ -144,6 +149,15 @@ def sweep_settings(method: Method, model, tolerances, steps, budget, adaptive: C
         h0 = float(getattr(getattr(model, "simulation", None), "step", 1e-3))
         steps = [h0 * f for f in DEFAULT_STEP_FACTORS]
     return [("step", float(v), method.settings(step=float(v), max_cpu_time=budget, **common)) for v in steps]
+
+
+def study_end_time(model, t_end: float | None) -> float | None:
+    """The end time [s] of a study's runs: ``t_end`` if given, else the model file's
+    ``[outputs] study_t_end`` (a long scene's studies need not run all of it), else None
+    (the runs keep ``[simulation] t_end``)."""
+    if t_end is not None:
+        return t_end
+    return getattr(getattr(model, "outputs", None), "study_t_end", None)
 
 
 def default_reference_settings(model, tolerances, reference: str | Method | None = None,
@@ -201,12 +215,15 @@ def precision_study(model, *, integrators: Sequence[str | Method], tolerances: S
     reference_budget
         CPU budget [s] of each reference run (default 10 x ``budget``).
     output_step, t_end
-        Sample spacing and end time [s] of every run (default the model's); the
-        adaptive methods stop at every sample, so a fine spacing caps their steps.
+        Sample spacing and end time [s] of every run (default the model's; the end time's
+        default is ``[outputs] study_t_end`` if the model file gives one, else
+        ``[simulation] t_end``); the adaptive methods stop at every sample, so a fine
+        spacing caps their steps.
     runs
         Where the swept runs go (:class:`~flexsim.studies.executor.StudyRuns`: workers,
         scheduler, per-run cache, resume); default: in this process, one after the other.
     """
+    t_end = study_end_time(model, t_end)
     common = {"t_end": t_end, "output_step": output_step}
     ref_budget = 10.0 * budget if reference_budget is None else reference_budget
     ref_settings, chk_settings = default_reference_settings(model, tolerances, reference, reference_tolerance,
@@ -226,59 +243,79 @@ def precision_study(model, *, integrators: Sequence[str | Method], tolerances: S
         log.info("%s %s=%g: %s, %.3g s, error %s", m.label, sname, value, out.status, out.cpu_time,
                  fmt_error(worst(errs)))
     model_name = name or scene_name(getattr(model, "path", "model"))
+    sim_t_end = getattr(getattr(model, "simulation", None), "t_end", math.nan)
     return PrecisionStudy(model_name, names, tuple(points), ref_settings.label(), ref.floor,
-                          dict(ref.self_error), ref.outcome.cpu_time, runs.machine())
+                          dict(ref.self_error), ref.outcome.cpu_time, runs.machine(),
+                          float(t_end if t_end is not None else sim_t_end))
 
 
 def plot_precision(study: PrecisionStudy, path) -> Path:
-    """Log-log chart: error against CPU time, one line per method, settings labelled."""
+    """Log-log chart: error against CPU time, one line per method, settings labelled.
+
+    One panel per signal group (:func:`~flexsim.studies.metrics.signal_groups`): the
+    mechanism's signals (joints, rigid body motion, forces) and the elastic ones (modal
+    coordinates, node displacements), each with the worst error of its own signals and
+    the reference's self error over them.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 5.2))
-    for method in study.methods():
-        pts = [p for p in study.points if p.method == method and p.status == "ok" and math.isfinite(p.error)]
-        if not pts:
-            continue
-        # The error is floored at the reference's own error so a run as good as it stays on the chart.
-        y = [max(p.error, study.reference_floor, 1e-16) for p in pts]
-        line, = ax.loglog([max(p.cpu_time, 1e-4) for p in pts], y, "o-", label=method)
-        for p, yy in zip(pts, y):
-            tag = f"{p.setting:.0e}" if p.setting_name == "tolerance" else f"h={p.setting:.0e}"
-            ax.annotate(tag, (max(p.cpu_time, 1e-4), yy), textcoords="offset points", xytext=(4, 3),
-                        fontsize=7, color=line.get_color())
+    groups = signal_groups(study.signals)
+    fig, axes = plt.subplots(1, len(groups), figsize=(6.2 * len(groups) + 1.3, 5.2), squeeze=False,
+                             sharex=True)
     failed = [p for p in study.points if p.status != "ok"]
-    if study.reference_floor > 0:
-        ax.axhline(study.reference_floor, color="grey", ls="--", lw=0.8,
-                   label=f"reference self error ({study.reference})")
-    ax.set_xlabel("CPU time [s]")
-    ax.set_ylabel("max error / signal range [-]")
+    for ax, (group, names) in zip(axes[0], groups.items()):
+        floor = worst({n: study.reference_self_error.get(n, study.reference_floor) for n in names})
+        for method in study.methods():
+            pts = [p for p in study.points if p.method == method and p.status == "ok"
+                   and math.isfinite(p.error)]
+            if not pts:
+                continue
+            # The error is floored at the reference's own error so a run as good as it stays on the chart.
+            y = [max(worst({n: p.errors.get(n, math.inf) for n in names}), floor, 1e-16) for p in pts]
+            line, = ax.loglog([max(p.cpu_time, 1e-4) for p in pts], y, "o-", label=method)
+            for p, yy in zip(pts, y):
+                tag = f"{p.setting:.0e}" if p.setting_name == "tolerance" else f"h={p.setting:.0e}"
+                ax.annotate(tag, (max(p.cpu_time, 1e-4), yy), textcoords="offset points", xytext=(4, 3),
+                            fontsize=7, color=line.get_color())
+        if floor > 0:
+            ax.axhline(floor, color="grey", ls="--", lw=0.8,
+                       label=f"reference self error {fmt_error(floor)} ({study.reference})")
+        ax.set_xlabel("CPU time [s]")
+        ax.set_ylabel("max error / signal range [-]")
+        ax.set_title(f"{group} ({len(names)} signals)", fontsize=10)
     title = f"Work-precision: {study.model}"
+    if math.isfinite(study.t_end):
+        title += f", 0 .. {study.t_end:g} s"
     if failed:
         title += f"  ({len(failed)} failed runs not drawn)"
-    ax.set_title(title)
-    return finish_chart(fig, ax, path, f"signals: {', '.join(study.signals)}\nmachine: {study.machine}",
-                        legend_size=8)
+    fig.suptitle(title)
+    return finish_study_chart(fig, axes[0], path, study, legend_size=7)
 
 
 def write_precision(study: PrecisionStudy, directory, stem: str | None = None) -> dict[str, Path]:
     """Write ``<stem>.png``, ``.csv``, ``.json`` and ``.md`` into ``directory``; returns the paths."""
-    directory = Path(directory)
-    stem = stem or f"precision-{study.model}"
+    directory, stem = study_files(directory, stem, f"precision-{study.model}")
     rows = study.rows()
     paths = {"csv": write_csv(directory / f"{stem}.csv", rows, study.columns()),
              "json": write_json(directory / f"{stem}.json", {
                  "model": study.model, "signals": list(study.signals), "reference": study.reference,
                  "reference_floor": study.reference_floor, "reference_self_error": study.reference_self_error,
-                 "reference_cpu_time": study.reference_cpu_time, "machine": study.machine, "points": rows})}
-    md_rows = [{**r, "error": fmt_error(r["error"]), "cpu_time": f"{r['cpu_time']:.3g}",
+                 "reference_cpu_time": study.reference_cpu_time, "machine": study.machine, "t_end": study.t_end,
+                 "signal_groups": signal_groups(study.signals), "points": rows})}
+    groups = [f"error_{g.split()[0]}" for g in signal_groups(study.signals)]
+    md_rows = [{**r, **{k: fmt_error(r[k]) for k in ["error"] + groups}, "cpu_time": f"{r['cpu_time']:.3g}",
                 "setting": f"{r['setting']:.0e}"} for r in rows]
-    text = (f"Work-precision of `{study.model}`; reference {study.reference} "
-            f"(self error {fmt_error(study.reference_floor)}); machine: {study.machine}\n\n"
-            + markdown_table(md_rows, ["method", "setting_name", "setting", "status", "cpu_time", "steps", "error"],
-                             ["method", "swept", "value", "status", "CPU [s]", "steps", "error"]))
+    span = f" over 0 .. {study.t_end:g} s" if math.isfinite(study.t_end) else ""
+    text = (f"Work-precision of `{study.model}`{span}; reference {study.reference} "
+            f"(self error {fmt_error(study.reference_floor)}, worst signal; "
+            f"{study.reference_cpu_time:.3g} s CPU); "
+            f"machine: {study.machine}\n\n"
+            + markdown_table(md_rows, ["method", "setting_name", "setting", "status", "cpu_time", "steps", "error"]
+                             + groups, ["method", "swept", "value", "status", "CPU [s]", "steps", "error"]
+                             + [f"error ({g[6:]})" for g in groups]))
     from .output import atomic_write_text
 
     paths["md"] = atomic_write_text(directory / f"{stem}.md", text)

@@ -31,8 +31,9 @@ from flexsim.monitor import RUNAWAY
 
 from .executor import StudyRuns, study_runs
 from .metrics import ReferenceCache, compute_reference, signal_errors, worst
-from .output import atomic_write_text, fmt_error, machine_info, markdown_table, save_figure, write_csv
-from .precision import default_reference_settings, sweep_settings
+from .output import (atomic_write_text, fmt_error, machine_info, markdown_table, save_figure, study_files,
+                     write_csv)
+from .precision import default_reference_settings, study_end_time, sweep_settings
 from .runs import Method, RunOutcome, is_adaptive, parse_method, scene_name, simulator_runner
 
 log = logging.getLogger(__name__)
@@ -159,7 +160,7 @@ def stability_study(model, *, integrators: Sequence[str | Method], tolerances: S
     parameters); if it cannot be computed the map says so and judges no run ``wrong``.
     ``runs`` says where the runs go (:class:`~flexsim.studies.executor.StudyRuns`).
     """
-    common = {"t_end": t_end, "output_step": output_step}
+    common = {"t_end": study_end_time(model, t_end), "output_step": output_step}
     tolerances = tuple(tolerances or DEFAULT_TOLERANCES)
     if steps is None:
         h0 = float(getattr(getattr(model, "simulation", None), "step", 1e-3))
@@ -234,8 +235,7 @@ def write_stability(smap: StabilityMap, directory, stem: str | None = None) -> d
 
     ``stem`` defaults to ``stability-<first scene>``.
     """
-    directory = Path(directory)
-    stem = stem or (f"stability-{smap.cells[0].model}" if smap.cells else "stability")
+    directory, stem = study_files(directory, stem, f"stability-{smap.cells[0].model}" if smap.cells else "stability")
     rows = smap.rows()
     md_rows = [{**r, "setting": f"{r['setting']:.0e}", "cpu_time": f"{r['cpu_time']:.3g}",
                 "error": fmt_error(r["error"]) if math.isfinite(r["error"]) or r["error"] == math.inf else "-"}
