@@ -295,6 +295,80 @@ def plot_precision(study: PrecisionStudy, path) -> Path:
     return finish_study_chart(fig, axes[0], path, study, legend_size=7)
 
 
+def plot_convergence(study: PrecisionStudy, path) -> Path:
+    """Log-log chart: error against tolerance for each adaptive method (the work-precision
+    study's runs), one panel per signal group as :func:`plot_precision`; the reference's
+    check run is drawn at its tolerance with its self error, and the line ``error =
+    tolerance`` for scale."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = signal_groups(study.signals)
+    fig, axes = plt.subplots(1, len(groups), figsize=(6.2 * len(groups) + 1.3, 5.2), squeeze=False,
+                             sharex=True)
+    tols = sorted({p.setting for p in study.points if p.setting_name == "tolerance"})
+    check_tol = _check_tolerance(study)
+    for ax, (group, names) in zip(axes[0], groups.items()):
+        for method in study.methods():
+            pts = [p for p in study.points if p.method == method and p.setting_name == "tolerance"
+                   and p.status == "ok" and math.isfinite(p.error)]
+            if pts:
+                ax.loglog([p.setting for p in pts],
+                          [max(worst({n: p.errors.get(n, math.inf) for n in names}), 1e-16) for p in pts],
+                          "o-", label=method)
+        if check_tol is not None:
+            own = worst({n: study.reference_self_error.get(n, study.reference_floor) for n in names})
+            ax.loglog([check_tol], [max(own, 1e-16)], "k*", ms=10,
+                      label=f"reference check {check_tol:.0e} against {study.reference}")
+        span = [min(tols + [check_tol or tols[0]]), max(tols)] if tols else []
+        if span:
+            ax.loglog(span, span, color="grey", ls=":", lw=0.8, label="error = tolerance")
+        ax.axhline(1e-7, color="red", ls="--", lw=0.6, label="1e-7 of the range")
+        ax.set_xlabel("tolerance (rtol) [-]")
+        ax.set_ylabel("max error / signal range [-]")
+        ax.invert_xaxis()
+        ax.set_title(f"{group} ({len(names)} signals)", fontsize=10)
+    title = f"Error against tolerance: {study.model}"
+    if math.isfinite(study.t_end):
+        title += f", 0 .. {study.t_end:g} s"
+    fig.suptitle(title)
+    return finish_study_chart(fig, axes[0], path, study, legend_size=7)
+
+
+def _check_tolerance(study: PrecisionStudy) -> float | None:
+    """The tolerance of the reference's check run (10 x the reference's), from its label."""
+    for part in study.reference.split():
+        if part.startswith("tol="):
+            return 10.0 * float(part[4:])
+    return None
+
+
+def convergence_table(study: PrecisionStudy) -> str:
+    """Markdown: per adaptive method and tolerance, the worst error of each signal group
+    (and the reference check's self error), for docs/convergence-scenes.md."""
+    groups = signal_groups(study.signals)
+    rows = []
+    for p in study.points:
+        if p.setting_name != "tolerance":
+            continue
+        r = {"method": p.method, "tolerance": f"{p.setting:.0e}", "status": p.status,
+             "cpu_time": f"{p.cpu_time:.3g}", "steps": p.steps}
+        r.update({g: fmt_error(worst({n: p.errors.get(n, math.inf) for n in names})) for g, names in groups.items()})
+        rows.append(r)
+    check = _check_tolerance(study)
+    if check is not None:
+        r = {"method": f"{study.reference.split()[0]} (reference check)", "tolerance": f"{check:.0e}",
+             "status": "ok", "cpu_time": "-", "steps": "-"}
+        r.update({g: fmt_error(worst({n: study.reference_self_error.get(n, math.inf) for n in names}))
+                  for g, names in groups.items()})
+        rows.append(r)
+    cols = ["method", "tolerance", "status", "cpu_time", "steps"] + list(groups)
+    return markdown_table(rows, cols, ["method", "tolerance", "status", "CPU [s]", "steps"]
+                          + [f"error ({g})" for g in groups])
+
+
 def write_precision(study: PrecisionStudy, directory, stem: str | None = None) -> dict[str, Path]:
     """Write ``<stem>.png``, ``.csv``, ``.json`` and ``.md`` into ``directory``; returns the paths."""
     directory, stem = study_files(directory, stem, f"precision-{study.model}")

@@ -92,3 +92,24 @@ def test_modes_chart_splits_the_groups_when_both_are_scored(tmp_path):
     with collecting_charts() as charts:
         write_modes(st, tmp_path)
     assert set(_panels(charts)) == {f"{MECHANISM} (1)", f"{ELASTIC} (1)"}
+
+
+def test_error_against_tolerance_chart_and_table(tmp_path):
+    from flexsim.studies.precision import convergence_table, plot_convergence
+
+    study = precision_study(None, integrators=["a", "fixed"], tolerances=[1e-3, 1e-4], steps=[1e-2],
+                            runner=TwoSignalRunner(), reference="a", reference_tolerance=1e-9,
+                            adaptive=adaptive, name="fake")
+    with collecting_charts() as charts:
+        plot_convergence(study, tmp_path / "convergence-fake.png")
+    panels = _panels(charts)
+    assert set(panels) == {f"{MECHANISM} (1 signals)", f"{ELASTIC} (1 signals)"}
+    names = {tr["name"] for tr in panels[f"{ELASTIC} (1 signals)"]["data"]}
+    assert "a" in names and "fixed" not in names  # fixed-step runs have no tolerance
+    assert any(n.startswith("reference check 1e-08") for n in names)
+    table = convergence_table(study)
+    # one row per adaptive run plus the reference check; the elastic column is 30 x the mechanism's
+    assert table.count("\n") == 2 + 2 + 1
+    row = next(line for line in table.splitlines() if line.startswith("| a | 1e-03"))
+    mech, elas = (float(c) for c in row.strip("|").split("|")[-2:])
+    assert elas == pytest.approx(ELASTIC_FACTOR * mech, rel=1e-2)
