@@ -60,7 +60,7 @@ def test_friction_carries_the_slider_weight_and_the_side_force(rigid_run):
     normal = np.hypot(R[:, 1], R[:, 2])
     # the guide carries the weight (z) plus the conrod's side force (y)
     assert np.abs(R[:, 2]).min() == pytest.approx(M_SLIDER * G, rel=1e-6)
-    slide = np.abs(v) > 0.05                     # 5 v_reg: tanh saturated to 1e-4
+    slide = np.abs(v) > 0.05                     # away from the reversals (exact law: everywhere)
     np.testing.assert_allclose(np.abs(F[slide]), MU * normal[slide], rtol=1e-4)
     assert np.all(np.sign(F[slide]) == -np.sign(v[slide]))
 
