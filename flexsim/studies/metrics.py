@@ -9,6 +9,7 @@ stopped early, or whose samples are not finite, has error ``inf``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -184,3 +185,35 @@ def compute_reference(model, runner: Callable, settings: RunSettings, check_sett
                            f"(> {max_self_error:g} of the signal range); tighten the reference")
     log.info("reference %s%s: self error %.2e", settings.label(), " (cached)" if hit else "", worst(self_err))
     return Reference(ref, chk, settings, check_settings, self_err)
+
+
+def tightened_reference(model, runner: Callable, ref: Reference, cache: ReferenceCache | None,
+                        target: float, min_tolerance: float) -> Reference:
+    """Tighten a converged reference until its self error is at most ``target``.
+
+    Each pass runs the same method at a tenth of the reference's tolerance and checks it
+    against the previous reference (whose run is reused: one run a pass), down to
+    ``min_tolerance``; the tightest reference reached is returned, with its own self
+    error, whether or not it met ``target`` (the chart draws what was reached, and the
+    log says so). A tighter run that fails keeps the last reference.
+    """
+    cache = cache or ReferenceCache(None)
+    names = list(ref.self_error)
+    while ref.floor > target:
+        tol = (ref.settings.tolerance or 0.0) / 10.0
+        if not tol >= min_tolerance * (1.0 - 1e-9):
+            log.warning("reference %s: self error %.2e above %.0e at the tightest tolerance %.0e",
+                        ref.settings.label(), ref.floor, target, min_tolerance)
+            break
+        settings = dataclasses.replace(ref.settings, tolerance=tol)
+        out, _ = cache.get(model, settings, runner)
+        if not out.ok:
+            log.warning("tighter reference %s failed (%s); keeping %s", settings.label(), out.message,
+                        ref.settings.label())
+            break
+        self_err = signal_errors(ref.outcome, out, names)
+        log.info("reference %s: self error %.2e (against %s)", settings.label(), worst(self_err),
+                 ref.settings.label())
+        ref = Reference(out, ref.outcome, settings, ref.settings, self_err)
+    return ref
+

@@ -20,8 +20,8 @@ from typing import Callable, Mapping, Sequence
 
 from flexsim.errors import FlexsimError
 
-from .metrics import (Reference, ReferenceCache, compute_reference, signal_errors, signal_groups, worst,
-                      worst_of)
+from .metrics import (Reference, ReferenceCache, compute_reference, signal_errors, signal_groups,
+                      tightened_reference, worst, worst_of)
 from .output import (finish_study_chart, fmt_error, machine_info, markdown_table, study_files, write_csv,
                      write_json)
 from .executor import StudyRuns, study_runs
@@ -43,6 +43,11 @@ CONVERGENT_REFERENCES = ("radau-index1", "rk45-index1")
 REFERENCE_FACTOR = 1e-3
 #: Tightest reference tolerance used (below it round-off dominates the error estimates).
 REFERENCE_MIN_TOLERANCE = 1e-12
+#: Self error the default reference is tightened to (issue 15: the floor drawn on a chart
+#: at most 1e-7 of every signal's range). The engine's rod modes (841 .. 2301 Hz ringing
+#: from an undeformed start) differed by 1.1e-5 of q.3's range between radau-index1 at
+#: 1e-9 and 1e-10, while its crank signals agreed to 1e-11.
+REFERENCE_TARGET = 1e-7
 
 
 @dataclass(frozen=True)
@@ -189,7 +194,8 @@ def precision_study(model, *, integrators: Sequence[str | Method], tolerances: S
                     adaptive: Callable[[str], bool] = is_adaptive, name: str | None = None,
                     max_reference_error: float = 1e-3, reference_budget: float | None = None,
                     output_step: float | None = None, t_end: float | None = None,
-                    runs: StudyRuns | None = None) -> PrecisionStudy:
+                    runs: StudyRuns | None = None,
+                    reference_target: float | None = REFERENCE_TARGET) -> PrecisionStudy:
     """Run the work-precision sweep.
 
     Parameters
@@ -214,6 +220,11 @@ def precision_study(model, *, integrators: Sequence[str | Method], tolerances: S
         Largest accepted self error of the reference (relative).
     reference_budget
         CPU budget [s] of each reference run (default 10 x ``budget``).
+    reference_target
+        Self error [-] the default reference is tightened to (:data:`REFERENCE_TARGET`;
+        ``metrics.tightened_reference``: a tenth of the tolerance a pass, down to
+        :data:`REFERENCE_MIN_TOLERANCE`); None, or a ``reference_tolerance`` given, keeps
+        the first reference.
     output_step, t_end
         Sample spacing and end time [s] of every run (default the model's; the end time's
         default is ``[outputs] study_t_end`` if the model file gives one, else
@@ -228,8 +239,11 @@ def precision_study(model, *, integrators: Sequence[str | Method], tolerances: S
     ref_budget = 10.0 * budget if reference_budget is None else reference_budget
     ref_settings, chk_settings = default_reference_settings(model, tolerances, reference, reference_tolerance,
                                                             ref_budget, **common)
-    ref: Reference = compute_reference(model, runner, ref_settings, chk_settings, signals,
-                                       ReferenceCache(cache_dir), max_reference_error)
+    cache = ReferenceCache(cache_dir)
+    ref: Reference = compute_reference(model, runner, ref_settings, chk_settings, signals, cache,
+                                       max_reference_error)
+    if reference_tolerance is None and reference_target is not None:
+        ref = tightened_reference(model, runner, ref, cache, reference_target, REFERENCE_MIN_TOLERANCE)
     names = tuple(ref.self_error)
     sweep = [(m, sname, value, s) for m in map(parse_method, integrators)
              for sname, value, s in sweep_settings(m, model, tolerances, steps, budget, adaptive, **common)]
@@ -244,7 +258,7 @@ def precision_study(model, *, integrators: Sequence[str | Method], tolerances: S
                  fmt_error(worst(errs)))
     model_name = name or scene_name(getattr(model, "path", "model"))
     sim_t_end = getattr(getattr(model, "simulation", None), "t_end", math.nan)
-    return PrecisionStudy(model_name, names, tuple(points), ref_settings.label(), ref.floor,
+    return PrecisionStudy(model_name, names, tuple(points), ref.settings.label(), ref.floor,
                           dict(ref.self_error), ref.outcome.cpu_time, runs.machine(),
                           float(t_end if t_end is not None else sim_t_end))
 

@@ -113,3 +113,22 @@ def test_error_against_tolerance_chart_and_table(tmp_path):
     row = next(line for line in table.splitlines() if line.startswith("| a | 1e-03"))
     mech, elas = (float(c) for c in row.strip("|").split("|")[-2:])
     assert elas == pytest.approx(ELASTIC_FACTOR * mech, rel=1e-2)
+
+
+def test_reference_is_tightened_until_its_self_error_meets_the_target(tmp_path):
+    """Fake runs' error is C tol / 2 of the range (C = 10), the elastic signal's 30 x that: the
+    first reference (1e-8 against its check 1e-7) has a self error 1.35e-5; each pass a
+    decade less, 1e-11 against 1e-10 is the first at most 1e-7 (1.35e-8). Each pass costs
+    one run: the previous reference is the new check."""
+    runner = TwoSignalRunner()
+    kw = dict(integrators=["a"], tolerances=[1e-5], runner=runner, reference="a", adaptive=adaptive,
+              name="fake", cache_dir=tmp_path / "cache")
+    study = precision_study(None, **kw)
+    assert study.reference.startswith("a tol=1e-11")
+    # the worst signal is the elastic one: 30 x (1e-10 - 1e-11) C / 2
+    assert study.reference_floor == pytest.approx(ELASTIC_FACTOR * 10.0 * 9e-11 / 2.0, rel=1e-3)
+    tols = [s.tolerance for s in runner.calls if s.tolerance < 1e-6]
+    assert tols == pytest.approx([1e-8, 1e-7, 1e-9, 1e-10, 1e-11])  # one run per pass, no repeats
+    # an explicit reference tolerance (or target None) is kept as given
+    assert precision_study(None, reference_tolerance=1e-8, **kw).reference.startswith("a tol=1e-08")
+    assert precision_study(None, reference_target=None, **kw).reference.startswith("a tol=1e-08")
