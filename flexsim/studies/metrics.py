@@ -9,6 +9,7 @@ stopped early, or whose samples are not finite, has error ``inf``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -56,9 +57,34 @@ def signal_errors(run: RunOutcome, ref: RunOutcome, signals: Sequence[str]) -> d
     return out
 
 
+#: Signal groups of the study charts: a signal of a flexible body's deformation (its modal
+#: coordinates and rates, node displacements, stresses) is elastic; every other one (joints,
+#: rigid-body motion, force elements) belongs to the mechanism.
+MECHANISM, ELASTIC = "mechanism signals", "elastic signals"
+
+
+def is_elastic_signal(name: str) -> bool:
+    """Whether signal ``name`` measures deformation (``bodies.B.q.K``, ``bodies.B.qd.K``,
+    ``bodies.B.node.N.displacement.x``, any ``stress``), not the mechanism's motion or forces."""
+    parts = name.split(".")
+    return (len(parts) >= 3 and parts[0] == "bodies" and parts[2] in ("q", "qd", "node")) or "stress" in name
+
+
+def signal_groups(signals: Sequence[str]) -> dict[str, tuple[str, ...]]:
+    """The signals split into :data:`MECHANISM` and :data:`ELASTIC` (in their order; empty groups left out)."""
+    groups = {MECHANISM: tuple(s for s in signals if not is_elastic_signal(s)),
+              ELASTIC: tuple(s for s in signals if is_elastic_signal(s))}
+    return {k: v for k, v in groups.items() if v}
+
+
 def worst(errors: Mapping[str, float]) -> float:
     """The largest error of a run (``inf`` if there are none)."""
     return max(errors.values()) if errors else math.inf
+
+
+def worst_of(attribute: str, doc: str) -> property:
+    """A read-only property: :func:`worst` of the per-signal errors held in ``attribute``."""
+    return property(lambda self: worst(getattr(self, attribute)), doc=doc)
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,16 +104,14 @@ class Reference:
         of the reference's own error (errors below it are not resolved).
     """
 
+    #: the reference's error estimate: the largest self error over the signals
+    floor = worst_of("self_error", "Largest self error over the signals.")
+
     outcome: RunOutcome
     check: RunOutcome
     settings: RunSettings
     check_settings: RunSettings
     self_error: Mapping[str, float]
-
-    @property
-    def floor(self) -> float:
-        """Largest self error over the signals."""
-        return worst(self.self_error)
 
 
 class ReferenceCache:
@@ -161,3 +185,35 @@ def compute_reference(model, runner: Callable, settings: RunSettings, check_sett
                            f"(> {max_self_error:g} of the signal range); tighten the reference")
     log.info("reference %s%s: self error %.2e", settings.label(), " (cached)" if hit else "", worst(self_err))
     return Reference(ref, chk, settings, check_settings, self_err)
+
+
+def tightened_reference(model, runner: Callable, ref: Reference, cache: ReferenceCache | None,
+                        target: float, min_tolerance: float) -> Reference:
+    """Tighten a converged reference until its self error is at most ``target``.
+
+    Each pass runs the same method at a tenth of the reference's tolerance and checks it
+    against the previous reference (whose run is reused: one run a pass), down to
+    ``min_tolerance``; the tightest reference reached is returned, with its own self
+    error, whether or not it met ``target`` (the chart draws what was reached, and the
+    log says so). A tighter run that fails keeps the last reference.
+    """
+    cache = cache or ReferenceCache(None)
+    names = list(ref.self_error)
+    while ref.floor > target:
+        tol = (ref.settings.tolerance or 0.0) / 10.0
+        if not tol >= min_tolerance * (1.0 - 1e-9):
+            log.warning("reference %s: self error %.2e above %.0e at the tightest tolerance %.0e",
+                        ref.settings.label(), ref.floor, target, min_tolerance)
+            break
+        settings = dataclasses.replace(ref.settings, tolerance=tol)
+        out, _ = cache.get(model, settings, runner)
+        if not out.ok:
+            log.warning("tighter reference %s failed (%s); keeping %s", settings.label(), out.message,
+                        ref.settings.label())
+            break
+        self_err = signal_errors(ref.outcome, out, names)
+        log.info("reference %s: self error %.2e (against %s)", settings.label(), worst(self_err),
+                 ref.settings.label())
+        ref = Reference(out, ref.outcome, settings, ref.settings, self_err)
+    return ref
+
