@@ -17,7 +17,7 @@ def test_pendulum_defaults(write_model):
     assert model.path == path and model.text == path.read_text()
     sim = model.simulation
     assert (sim.t_end, sim.integrator, sim.tolerance, sim.step, sim.output_step, sim.start) == \
-        (1.0, "gen-alpha", 1e-6, 1e-3, 0.01, "initial")
+        (1.0, "auto", 1e-6, 1e-3, 0.01, "initial")
     assert sim.max_cpu_time == float("inf") and sim.second_order is True
     np.testing.assert_array_equal(sim.gravity, [0.0, -9.81, 0.0])
     bob = model.bodies["bob"]
