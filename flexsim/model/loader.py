@@ -139,10 +139,8 @@ def load_data(data: dict, path: Path, text: str) -> ModelSpec:
     outputs = root.table("outputs", {})
     outputs.check_keys(("signals", "plot", "study_t_end"))
     signals = parse_signals(outputs, bodies, joints, forces)
+    # (a study_t_end beyond t_end is capped there by the studies: a variant may shorten t_end)
     study_t_end = outputs.number("study_t_end", None, unit="s", positive=True)
-    if study_t_end is not None and study_t_end > sim.t_end:
-        raise outputs.error(f"study_t_end ({study_t_end:g} s) is longer than [simulation] t_end "
-                            f"({sim.t_end:g} s)", "study_t_end")
     out = OutputSpec(signals=signals, plot=outputs.boolean("plot", False), study_t_end=study_t_end)
     fmu = controls.parse_fmu(root.table("fmu", None), bodies, joints, forces,
                              sorted(controls.input_functions(forces)))

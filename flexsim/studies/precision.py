@@ -158,11 +158,13 @@ def sweep_settings(method: Method, model, tolerances, steps, budget, adaptive: C
 
 def study_end_time(model, t_end: float | None) -> float | None:
     """The end time [s] of a study's runs: ``t_end`` if given, else the model file's
-    ``[outputs] study_t_end`` (a long scene's studies need not run all of it), else None
-    (the runs keep ``[simulation] t_end``)."""
+    ``[outputs] study_t_end`` (a long scene's studies need not run all of it) capped at
+    ``[simulation] t_end``, else None (the runs keep ``[simulation] t_end``)."""
     if t_end is not None:
         return t_end
-    return getattr(getattr(model, "outputs", None), "study_t_end", None)
+    study = getattr(getattr(model, "outputs", None), "study_t_end", None)
+    sim = getattr(getattr(model, "simulation", None), "t_end", None)
+    return min(study, sim) if study is not None and sim is not None else study
 
 
 def default_reference_settings(model, tolerances, reference: str | Method | None = None,

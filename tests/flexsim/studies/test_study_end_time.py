@@ -26,8 +26,9 @@ def _model(tmp_path, line: str) -> Path:
 def test_model_file_key(tmp_path):
     assert load_model(_model(tmp_path, "study_t_end = 2.5")).outputs.study_t_end == 2.5
     assert load_model(_model(tmp_path, "")).outputs.study_t_end is None
-    with pytest.raises(ModelFileError, match=r"\[outputs\.study_t_end\].*longer than \[simulation\] t_end"):
-        load_model(_model(tmp_path, "study_t_end = 20.0"))
+    # beyond t_end (a variant that shortens the run) the studies stop at t_end
+    long = load_model(_model(tmp_path, "study_t_end = 20.0"))
+    assert study_end_time(long, None) == long.simulation.t_end == 10.0
     with pytest.raises(ModelFileError, match=r"study_t_end"):
         load_model(_model(tmp_path, "study_t_end = -1.0"))
 
