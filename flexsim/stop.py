@@ -56,8 +56,11 @@ def request_stop(signum: int) -> bool:
 
 
 def check_stop() -> None:
-    """Raise :class:`StopSignal` for a pending request (the run loop, after a sample)."""
-    if _pending:
+    """Raise :class:`StopSignal` for a pending request (the run loop, after a sample).
+
+    Only a run loop in the main thread acts on it: that is where signal handlers run, and
+    only its loop is counted by :func:`polling`."""
+    if _pending and threading.current_thread() is threading.main_thread():
         signum = _pending[0]
         _pending.clear()
         raise StopSignal(signum)
@@ -66,7 +69,14 @@ def check_stop() -> None:
 @contextlib.contextmanager
 def polling() -> Iterator[None]:
     """Mark a run loop that calls :func:`check_stop` at its samples (a request left when the
-    last one ends, after its final sample, is dropped: the run completed)."""
+    last one ends, after its final sample, is dropped: the run completed).
+
+    A loop in another thread (an FMU's worker, a study's thread) is not counted: a signal
+    then stops the main thread at once, as without a run, instead of waiting for a sample
+    that thread may never reach (an FMU worker blocked on its master)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
     _polling[0] += 1
     try:
         yield
