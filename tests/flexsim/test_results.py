@@ -344,7 +344,19 @@ def test_lock_is_exclusive_between_lock_objects(tmp_path):
 
 
 # ---------------------------------------------------------------- interrupts (issue 13.5)
-def test_signal_during_a_write_is_held_until_the_file_is_consistent(model, tmp_path):
+@pytest.fixture
+def default_ctrl_c():
+    """Python's own SIGINT handler (KeyboardInterrupt) for the test's duration, as in a
+    script: another test in the same worker process may have left a different one in
+    place (the suite showed SIGINT ignored here once in 1341 tests), and what is tested is
+    how the writer delivers a held signal to the handler that was there."""
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, saved)
+
+
+def test_signal_during_a_write_is_held_until_the_file_is_consistent(model, tmp_path,
+                                                                     default_ctrl_c):
     """SIGINT raised while the writer flushes would leave datasets of unequal lengths; it
     is held and delivered (as KeyboardInterrupt) after the flush."""
     path = tmp_path / "r.h5"
