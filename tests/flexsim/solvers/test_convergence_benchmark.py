@@ -250,4 +250,7 @@ def test_gen_alpha_estimate_is_not_below_its_phase_error_per_step(omega_h):
     phase = abs(abs(np.angle(lead)) - omega_h)
     estimate = abs(beta - 1.0 / 6.0) * omega_h ** 3
     assert 0.5 < phase / estimate < 0.75, phase / estimate
-    assert 1.0 - abs(lead) < 1e-3 * phase
+    # rho_inf < 1 damps (|lead| < 1), by O(Omega^4): 1.6e-4 and 6.2e-4 of the phase error
+    # here, so the bound 1e-3 keeps a 1.6x margin at Omega h = 0.08
+    damping = 1.0 - abs(lead)
+    assert abs(lead.imag) > 0.0 and 0.0 < damping < 1e-3 * phase, (lead, damping, phase)

@@ -72,18 +72,32 @@ def bench():
     return cv, model, times, sig
 
 
-@pytest.mark.slow
-def test_small_deflection_benchmark_converges(bench):
-    """Every signal of the small-deflection pendulum (elastic coordinates ~1e-6 m) against
-    the hand-written DOP853 reference, as the tolerance tightens from 1e-5 to 1e-8."""
+@pytest.fixture(scope="module")
+def bench_errors(bench):
+    """``errors(tol)``: each signal's error against the reference of an IDA run at ``tol``,
+    each tolerance run once per module (the convergence and the order tests share 1e-8)."""
     from flexsim.studies.runs import RunSettings, simulator_runner
 
     cv, model, times, sig = bench
-    errs = []
-    for tol in (1e-5, 1e-8):
-        out = simulator_runner(model, RunSettings(integrator="ida", tolerance=tol, max_cpu_time=600))
-        assert out.ok, out.message
-        errs.append(cv.errors(times, sig, out))
+    done = {}
+
+    def errors(tol):
+        if tol not in done:
+            out = simulator_runner(model, RunSettings(integrator="ida", tolerance=tol,
+                                                      max_cpu_time=600))
+            assert out.ok, out.message
+            done[tol] = cv.errors(times, sig, out)
+        return done[tol]
+
+    return errors
+
+
+@pytest.mark.slow
+def test_small_deflection_benchmark_converges(bench, bench_errors):
+    """Every signal of the small-deflection pendulum (elastic coordinates ~1e-6 m) against
+    the hand-written DOP853 reference, as the tolerance tightens from 1e-5 to 1e-8."""
+    cv = bench[0]
+    errs = [bench_errors(1e-5), bench_errors(1e-8)]
     for name in cv.SIGNALS:
         # Error relative to the signal's range. Measured (tolerance 1e-5 -> 1e-8): pivot angle
         # 4.9e-5 -> 5.8e-9, pivot rate 9.6e-5 -> 1.4e-8, q1 5.2e-4 -> 2.2e-6, q2 6.2e-4 ->
@@ -125,7 +139,7 @@ def test_bad_options_name_the_option():
         cls(system, SolverSettings(options={"h_max": -1.0}))
 
 
-def test_small_deflection_observed_order(bench):
+def test_small_deflection_observed_order(bench, bench_errors):
     """Observed order in the tolerance, d log(error) / d log(tol), between 1e-6 and 1e-8 on
     the small-deflection benchmark. Measured: pivot angle 0.97, pivot rate 1.00, elastic
     coordinate 0.85 (1.36e-4 -> 2.7e-6 of its range). The elastic error is made in the
@@ -135,14 +149,8 @@ def test_small_deflection_observed_order(bench):
     multipliers are not the cause; scipy's BDF on the index-1 form gives the same 1.3e-4
     at 1e-6). Bounds: 0.85 for the mechanism, 0.7 for the elastic coordinate (a variable
     order, variable step method: the step sequence of another machine may differ)."""
-    from flexsim.studies.runs import RunSettings, simulator_runner
-
-    cv, model, times, sig = bench
-    errs = []
-    for tol in (1e-6, 1e-8):
-        out = simulator_runner(model, RunSettings(integrator="ida", tolerance=tol, max_cpu_time=600))
-        assert out.ok, out.message
-        errs.append(cv.errors(times, sig, out))
+    cv = bench[0]
+    errs = [bench_errors(1e-6), bench_errors(1e-8)]
     for name in cv.SIGNALS:
         slope = np.log10(errs[0][name] / errs[1][name]) / 2.0
         assert slope > (0.7 if name.startswith("bodies.") else 0.85), f"{name}: {errs[0][name]:.2e} -> {errs[1][name]:.2e}"
