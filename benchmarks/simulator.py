@@ -202,18 +202,42 @@ def work_precision(repeat: int) -> list[str]:
         out.signals = {k: np.asarray(res.results.signals[k]) for k in conv.SIGNALS}
         return best, f"{res.stats.steps} / {res.stats.function_evaluations}", max(conv.errors(times, sig, out).values())
 
+    half = (1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8)
     lines = ["| solver | rtol | CPU [s] | steps / right sides | worst error |", "|---|---|---|---|---|"]
+    rows = []  # (label, rtol, cpu, error)
     for label, fn, method, tols in (
-            ("scipy DOP853 (hand-written ODE)", scipy_row, "DOP853", (1e-4, 1e-6, 1e-8, 1e-10)),
+            ("scipy DOP853 (hand-written ODE)", scipy_row, "DOP853", (1e-4, 1e-6, 1e-7, 3e-8, 1e-8, 1e-9, 1e-10)),
             ("scipy Radau (hand-written ODE)", scipy_row, "Radau", (1e-4, 1e-6, 1e-8)),
-            ("flexsim `radau-index1`", flexsim_row, "radau-index1", (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)),
+            ("flexsim `radau-index1`", flexsim_row, "radau-index1", half),
             ("flexsim `rk45-index1`", flexsim_row, "rk45-index1", (1e-6, 1e-8, 1e-9)),
             ("flexsim `gen-alpha`", flexsim_row, "gen-alpha", (1e-6, 1e-8))):
         for tol in tols:
             cpu, steps, err = fn(method, tol)
+            rows.append((label, tol, cpu, err))
             lines.append(f"| {label} | {tol:.0e} | {cpu:.2f} | {steps} | {err:.1e} |")
             print(lines[-1], flush=True)
+    lines += ["", *error_level_table(rows)]
+    print("\n".join(lines[-9:]), flush=True)
     return lines
+
+
+def error_level_table(rows) -> list[str]:
+    """Markdown lines: per error level 1e-3 .. 1e-7 the cheapest run of DOP853 and of any
+    flexsim method with a worst error at most that level, and their CPU ratio (``rows``:
+    ``(label, rtol, cpu, error)``)."""
+    def cheapest(prefix, level):
+        ok = [r for r in rows if r[0].startswith(prefix) and r[3] <= level]
+        return min(ok, key=lambda r: r[2]) if ok else None
+
+    out = ["| error level | DOP853: rtol, CPU [s] | flexsim's cheapest: method, tol, CPU [s] | DOP853 / flexsim CPU |",
+           "|---|---|---|---|"]
+    for level in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7):
+        d, f = cheapest("scipy DOP853", level), cheapest("flexsim", level)
+        ds = f"{d[1]:.0e}, {d[2]:.2f}" if d else "not reached"
+        fs = f"{f[0].split('`')[1]}, {f[1]:.0e}, {f[2]:.2f}" if f else "not reached"
+        ratio = f"{d[2] / f[2]:.2f}" if d and f else "-"
+        out.append(f"| {level:.0e} | {ds} | {fs} | {ratio} |")
+    return out
 
 
 def main(argv=None):

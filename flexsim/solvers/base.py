@@ -183,19 +183,46 @@ class Integrator(abc.ABC):
         self.counters.max_velocity_drift = max(self.counters.max_velocity_drift, drift[1])
 
 
-def kkt_solve(M, B, f, rhs):
-    """Solve ``[[M, B^T], [B, 0]] [x; lam] = [f; rhs]``; SimulationError if singular."""
+def kkt_matrix(M, B) -> np.ndarray:
+    """``[[M, B^T], [B, 0]]`` (nv + m, nv + m) of the mass matrix M (nv, nv) and the
+    constraint Jacobian B (m, nv)."""
     n, m = M.shape[0], B.shape[0]
     A = np.zeros((n + m, n + m))
     A[:n, :n] = M
     A[:n, n:] = B.T
     A[n:, :n] = B
-    b = np.concatenate([f, rhs])
+    return A
+
+
+def kkt_solve(M, B, f, rhs):
+    """Solve ``[[M, B^T], [B, 0]] [x; lam] = [f; rhs]``; SimulationError if singular."""
+    n = M.shape[0]
     try:
-        sol = np.linalg.solve(A, b)
+        sol = np.linalg.solve(kkt_matrix(M, B), np.concatenate([f, rhs]))
     except np.linalg.LinAlgError:
         raise SimulationError("singular mass/constraint matrix (locked or singular mechanism)") from None
     if not np.all(np.isfinite(sol)):
+        raise SimulationError("non-finite accelerations (singular mechanism?)")
+    return sol[:n], sol[n:]
+
+
+def kkt_factor(M, B):
+    """LU factors (LAPACK ``dgetrf``) of the KKT matrix, for :func:`kkt_back_substitute`;
+    SimulationError if singular (what :func:`kkt_solve` checks)."""
+    from scipy.linalg.lapack import dgetrf
+
+    lu, piv, info = dgetrf(np.asfortranarray(kkt_matrix(M, B)), overwrite_a=1)
+    if info != 0:
+        raise SimulationError("singular mass/constraint matrix (locked or singular mechanism)")
+    return lu, piv
+
+
+def kkt_back_substitute(factors, f, rhs, n):
+    """``(x, lam)`` of :func:`kkt_solve` from :func:`kkt_factor`'s factors (``n`` = nv)."""
+    from scipy.linalg.lapack import dgetrs
+
+    sol, info = dgetrs(factors[0], factors[1], np.concatenate([f, rhs]), overwrite_b=1)
+    if info != 0 or not np.all(np.isfinite(sol)):
         raise SimulationError("non-finite accelerations (singular mechanism?)")
     return sol[:n], sol[n:]
 
@@ -223,9 +250,24 @@ def accelerations_fixed_point(system, t, c, u, B, rhs, lam, passes=None):
         ud, lam = kkt_solve(M, B, f, rhs)
         return ud, lam, 1
     n = LAMBDA_MAX_PASSES if passes is None else int(passes)
+    # The mass matrix, the body forces and the force elements that do not read the
+    # multipliers are those of the state: evaluated and factorized once; a pass re-applies
+    # only the multiplier-dependent elements and back-substitutes (a pass was a whole
+    # evaluation and a solve: the slider crank's right side took 350 us for ~10 passes).
+    ev = system.evaluate(t, c, u, lam)
+    M, f_state = ev.mass_matrix_and_body_forces()
+    dependent = [fe for fe in system.forces if fe.uses_lambda]
+    for fe in system.forces:
+        if not fe.uses_lambda:
+            fe.apply(ev)
+    f_state = ev.f.copy()
+    factors = kkt_factor(M, B)
+    nv = len(f_state)
     for k in range(1, n + 1):
-        M, f, _ = system.mass_force(t, c, u, lam)
-        ud, lam_new = kkt_solve(M, B, f, rhs)
+        ev.lam, ev.f = lam, f_state.copy()
+        for fe in dependent:
+            fe.apply(ev)
+        ud, lam_new = kkt_back_substitute(factors, ev.f, rhs, nv)
         change = float(np.abs(lam_new - lam).max()) if lam_new.size else 0.0
         lam = lam_new
         if passes is None and change <= LAMBDA_RTOL * max(float(np.abs(lam).max()), 1e-300):

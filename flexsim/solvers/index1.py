@@ -95,15 +95,19 @@ def _hermite(t0, y0, f0, t1, y1, f1):
     return y
 
 
+_rotations = None  # flexsim.solvers.index1_kernel.rotations, once imported
+
+
 def quat_to_matrix(p: np.ndarray) -> np.ndarray:
     """Rotation matrices (nb, 3, 3) of quaternions (nb, 4) [w, x, y, z] (normalized here);
     one compiled call (:func:`.index1_kernel.rotations`), the arithmetic of
     :func:`quat_to_matrix_numpy` (bit for bit)."""
-    from .index1_kernel import rotations
-
+    global _rotations
+    if _rotations is None:  # numba loads the kernel on first use (an import here cost ~1 us a call)
+        from .index1_kernel import rotations as _rotations
     p = np.ascontiguousarray(p, dtype=float)
     R = np.empty((p.shape[0], 3, 3))
-    rotations(p, R)
+    _rotations(p, R)
     return R
 
 
@@ -172,7 +176,15 @@ class Index1Problem:
         self.passes = None  # to convergence (base.LAMBDA_RTOL)
         self.cnt = counters
         # the KKT matrix (its lower right block stays zero), quaternions for accelerations()
-        self._kkt = np.zeros((lay.nv + system.nc,) * 2)
+        self._kkt = np.zeros((lay.nv + system.nc,) * 2, order="F")
+        # the compiled pieces and LAPACK's dgesv (LU with partial pivoting and solve, what
+        # np.linalg.solve calls; a Fortran-ordered matrix is taken as it is), looked up once:
+        # an import statement in the right side cost ~1 us a call
+        from scipy.linalg.lapack import dgesv
+
+        from .index1_kernel import index1_rates, kkt_system
+
+        self._kernels = (kkt_system, dgesv, index1_rates)
         self._p0 = np.zeros((nb, 4))
 
     def atol(self, weights, tol: float) -> np.ndarray:
@@ -212,29 +224,27 @@ class Index1Problem:
     def _direct(self, t, c, u, p):
         """``(y' without the element states, lam)`` at ``(t, c, u)`` with the quaternions
         ``p`` (nb, 4), for systems whose forces do not read the multipliers: one evaluation
-        of the system (constraint rows, mass matrix, forces), the KKT matrix filled into a
-        kept array, and one compiled call for the coordinate rates (:mod:`.index1_kernel`).
-        The same operations on the same numbers as :func:`.base.accelerations_fixed_point`'s
-        single solve."""
-        from .index1_kernel import index1_rates
-
+        of the system (constraint rows, mass matrix, forces), the KKT system filled into kept
+        arrays by one compiled call, LAPACK's ``dgesv`` on it, and one compiled call for the
+        coordinate rates (:mod:`.index1_kernel`). The operations of
+        :func:`.base.accelerations_fixed_point`'s single solve on the same numbers."""
+        kkt_system, dgesv, index1_rates = self._kernels
         s = self.s
         ev = s.evaluate(t, c, u, self.lam)
         phi, B, phit, rhs = ev.constraints()
-        if self.stab == "baumgarte" and phi.size:
-            rhs = rhs - 2.0 * self.wb * (B @ u + phit) - self.wb ** 2 * phi
         M, f = ev.mass_matrix_and_body_forces()
         if s.forces:
             ev.apply_forces()  # adds to f (ev.f)
-        nv, A = len(f), self._kkt
-        A[:nv, :nv] = M
-        A[:nv, nv:] = B.T
-        A[nv:, :nv] = B
-        try:
-            sol = np.linalg.solve(A, np.concatenate([f, rhs]))
-        except np.linalg.LinAlgError:
+        n = len(f) + len(phi)
+        if self._kkt.shape[0] != n:  # rows dropped or restored since the last call
+            self._kkt = np.zeros((n, n), order="F")
+        A, b = self._kkt, np.empty(n)
+        wb = self.wb if self.stab == "baumgarte" and phi.size else 0.0
+        kkt_system(M, np.ascontiguousarray(B), f, rhs, phi, phit, u, wb, A.T, b)
+        _, _, sol, info = dgesv(A, b, overwrite_a=1, overwrite_b=1)
+        if info != 0:
             raise SimulationError("singular mass/constraint matrix (locked or singular mechanism)",
-                                  t) from None
+                                  t)
         out = np.empty(self.i_u.stop)
         lam = np.empty(len(phi))
         self.cnt.function_evaluations += 1
@@ -440,8 +450,8 @@ class _ScipyIndex1(Integrator):
         jac = prob.jacobian if o.get("jacobian", "frozen-lambda") == "frozen-lambda" else None
 
         def start(t, y, t_bound, first_step):
-            return cls(prob.rhs, t, y, t_bound, rtol=tol, atol=atol,
-                       first_step=min(first_step, t_bound - t), jac=jac)
+            return _lean_lu(cls(prob.rhs, t, y, t_bound, rtol=tol, atol=atol,
+                                first_step=min(first_step, t_bound - t), jac=jac))
 
         solver = start(t0, prob.pack(c0, u0), self.t_end, float(self.settings.step))
         njev = 0  # Jacobians of the solvers replaced at switches
@@ -520,6 +530,39 @@ class _ScipyIndex1(Integrator):
             on_sample(tk, c, u, lam)
             k += 1
         return k
+
+
+def _lean_lu(solver):
+    """``solver`` with its dense LU factorization and solves done by LAPACK's ``getrf`` /
+    ``getrs`` directly: scipy's Radau and BDF keep them as the instance's ``lu`` and
+    ``solve_lu``, through ``lu_factor`` / ``lu_solve``, whose argument checks cost 12-15 us
+    a call against 1.5-3 us of LAPACK for a 15 x 15 matrix (~4000 solves in a run of the
+    pendulum benchmark: 8 % of its CPU). A matrix that is not finite goes to scipy's own
+    factorization (its error message). If a scipy release keeps these elsewhere, the
+    solver is returned as it is."""
+    from scipy.linalg.lapack import get_lapack_funcs
+
+    own_lu, own_solve = getattr(solver, "lu", None), getattr(solver, "solve_lu", None)
+    if not (callable(own_lu) and callable(own_solve) and hasattr(solver, "nlu")):
+        return solver
+
+    def lu(A):
+        if not np.isfinite(A.sum()):
+            return own_lu(A)
+        getrf, = get_lapack_funcs(("getrf",), (A,))
+        factors, piv, info = getrf(A, overwrite_a=1)
+        solver.nlu += 1
+        return "lapack", factors, piv  # a singular factor (info > 0) gives inf: Newton fails
+
+    def solve_lu(LU, b):
+        if LU[0] != "lapack":
+            return own_solve(LU, b)
+        getrs, = get_lapack_funcs(("getrs",), (LU[1],))
+        x, _ = getrs(LU[1], LU[2], b, overwrite_b=1)
+        return x
+
+    solver.lu, solver.solve_lu = lu, solve_lu
+    return solver
 
 
 @register("radau-index1")

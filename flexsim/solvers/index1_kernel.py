@@ -8,9 +8,11 @@ rest was two dozen small NumPy operations whose call overhead (~90 us) was two t
 an evaluation. These kernels do the same arithmetic in the same order (the quaternion
 rates as :func:`flexsim.mbs.rotation.quaternion_rates` writes them, the matrices as
 :func:`flexsim.solvers.index1.quat_to_matrix_numpy`), so results are identical bit for bit;
-the KKT matrix is still solved by ``np.linalg.solve`` (LAPACK).
+:func:`kkt_system` fills the KKT matrix and its right side (the Baumgarte terms included)
+in one call, and the caller solves it with LAPACK's ``dgesv`` directly (``np.linalg.solve``
+cost ~15 us of checks and copies around a 2 us factorization of a 12 x 12 matrix).
 
-Compile cost: two small functions without array expressions (~0.5 CPU-s together on the
+Compile cost: three small functions without array expressions (~0.5 CPU-s together on the
 first index-1 run after an install, measured in docs/benchmarks-simulator.md; cached by
 numba afterwards). The conventions of :mod:`flexsim.mbs.kernels`: C-contiguous float64
 arrays, int64 indices, no literal arguments.
@@ -73,3 +75,35 @@ def rotations(p, R):  # pragma: no cover - compiled
         R[b, 2, 0] = 2 * (x * z - w * y)
         R[b, 2, 1] = 2 * (y * z + w * x)
         R[b, 2, 2] = 1 - 2 * (x * x + y * y)
+
+
+@njit(cache=True)
+def kkt_system(M, B, f, rhs, phi, phit, u, wb, At, b):  # pragma: no cover - compiled
+    """Fill the KKT system of the accelerations, ``A [u'; lam] = b`` with
+    ``A = [[M, B^T], [B, 0]]`` and ``b = [f; rhs - 2 wb (B u + phit) - wb^2 phi]``, the
+    Baumgarte terms only for ``wb > 0`` (``wb`` [1/s]). ``At`` is ``A`` transposed, C-contiguous
+    (nv + m, nv + m): the caller passes ``A.T`` of a Fortran-ordered ``A``, which LAPACK takes
+    without a copy, and may overwrite with its factors (every entry is written here, the
+    lower right block zeros). ``b`` (nv + m,).
+
+    The stabilized right side is summed in the order NumPy evaluates
+    ``rhs - 2.0 * wb * (B @ u + phit) - wb ** 2 * phi`` (``B @ u`` as a left-to-right sum)."""
+    nv = M.shape[0]
+    m = B.shape[0]
+    for i in range(nv):
+        for j in range(nv):
+            At[j, i] = M[i, j]
+        b[i] = f[i]
+    for r in range(m):
+        for j in range(nv):
+            At[nv + r, j] = B[r, j]  # A[j, nv + r] = B^T
+            At[j, nv + r] = B[r, j]  # A[nv + r, j] = B
+        for k in range(m):
+            At[nv + r, nv + k] = 0.0
+        if wb > 0.0:
+            bu = 0.0
+            for j in range(nv):
+                bu += B[r, j] * u[j]
+            b[nv + r] = rhs[r] - 2.0 * wb * (bu + phit[r]) - wb * wb * phi[r]
+        else:
+            b[nv + r] = rhs[r]

@@ -123,3 +123,74 @@ def test_friction_normal_force_reads_the_rows_of_its_joint():
     ev2 = s.evaluate(0.0, c, u, lam2)
     assert ev2.normal_force("rail") == abs(full[r0 + perp[1]])
     s.active[:] = True
+
+
+def _friction_slider_crank():
+    s = slider_crank(1)
+    s.add_force(Friction("fric", "guide", coefficient=0.3, force=2.0, v_reg=1e-3))
+    s.finalize()
+    return s
+
+
+def test_fixed_point_with_one_factorization_solves_the_friction_equations():
+    # The fixed point factorizes the KKT matrix once and re-applies only the friction per
+    # pass. Its result must satisfy the full equations at its own multipliers: the mass
+    # matrix and forces evaluated from scratch there (M u' + B^T lam = f(lam), B u' = rhs).
+    s = _friction_slider_crank()
+    c, u, _ = initial_state(s)
+    u = u + 0.5  # slipping, with velocity-dependent terms; off the velocity constraint is fine
+    phi, B, phit, rhs = s.constraints(0.2, c, u)
+    ud, lam, passes = accelerations_fixed_point(s, 0.2, c, u, B, rhs, np.zeros(len(phi)))
+    assert 1 < passes < 30  # friction reads the multipliers: more than one pass, and converged
+    M, f, _ = s.mass_force(0.2, c, u, lam)
+    scale = max(np.abs(f).max(), np.abs(B.T @ lam).max())
+    # the fixed point stops at a multiplier change of 1e-12 of their size; a contraction of
+    # about mu = 0.3 leaves at most a few 1e-12 of the friction in f
+    assert np.abs(M @ ud + B.T @ lam - f).max() < 1e-10 * scale
+    assert np.abs(B @ ud - rhs).max() < 1e-10 * max(1.0, np.abs(rhs).max())
+
+
+def test_kkt_back_substitution_equals_the_dense_solve_and_reports_singular_matrices():
+    from flexsim.solvers.base import kkt_back_substitute, kkt_factor, kkt_solve
+
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(6, 6))
+    M = A @ A.T + 6 * np.eye(6)
+    B = rng.normal(size=(2, 6))
+    f, rhs = rng.normal(size=6), rng.normal(size=2)
+    x, lam = kkt_solve(M, B, f, rhs)
+    x2, lam2 = kkt_back_substitute(kkt_factor(M, B), f, rhs, 6)
+    # the same LU with partial pivoting: agreement to round-off of a condition ~1e2 system
+    np.testing.assert_allclose(x2, x, rtol=0, atol=1e-12 * np.abs(x).max())
+    np.testing.assert_allclose(lam2, lam, rtol=0, atol=1e-12 * np.abs(lam).max())
+    # a constraint row of zeros (no body it acts on): an exactly zero pivot
+    with pytest.raises(SimulationError, match="singular mass/constraint matrix"):
+        kkt_factor(M, np.vstack([B[0], np.zeros(6)]))
+
+
+@pytest.mark.parametrize("method", ["radau-index1", "bdf-index1"])
+def test_lean_lapack_factorization_gives_scipys_solution(method, monkeypatch):
+    # radau-index1 / bdf-index1 replace scipy's lu_factor / lu_solve by LAPACK's getrf /
+    # getrs (index1._lean_lu). The run must be the one scipy's own factorization gives: the
+    # same pivoting, so the same steps, and signals equal to round-off amplified over a run.
+    import flexsim
+    from flexsim.solvers import index1
+
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[3]  # the small-deflection pendulum benchmark
+    model = flexsim.load(root / "benchmarks" / "convergence" / "pendulum.toml").with_values(
+        {"simulation.t_end": 0.05})
+    lean = model.run(None, integrator=method, tolerance=1e-6)
+    used = []
+    orig = index1._lean_lu
+    monkeypatch.setattr(index1, "_lean_lu", lambda solver: used.append(orig(solver)) or solver)
+    plain = model.run(None, integrator=method, tolerance=1e-6)
+    monkeypatch.setattr(index1, "_lean_lu", lambda solver: solver)
+    own = model.run(None, integrator=method, tolerance=1e-6)
+    assert used and all(getattr(sv.lu, "__module__", "") == index1.__name__ for sv in used)
+    assert own.stats.steps == lean.stats.steps == plain.stats.steps
+    for name in ("joints.pivot.position", "joints.pivot.velocity", "bodies.rod.q.1"):
+        a, b = np.asarray(lean.results.signals[name]), np.asarray(own.results.signals[name])
+        scale = max(np.abs(b).max(), 1e-300)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * scale)
