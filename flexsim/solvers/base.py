@@ -147,6 +147,7 @@ class Integrator(abc.ABC):
         opts = dict(settings.options)
         self.options = opts
         self._cpu0 = time.process_time()
+        self._budget_wall = -math.inf  # wall clock [s] of the last budget check
         self.t_end = float(settings.t_end)
         if not self.t_end > 0:
             raise FlexsimError(f"t_end must be positive, got {settings.t_end!r}")
@@ -167,6 +168,16 @@ class Integrator(abc.ABC):
 
     # ------------------------------------------------------------ helpers
     def check_budget(self, t: float) -> None:
+        """SimulationError once the run's CPU time exceeds ``settings.max_cpu_time``. The
+        process clock is read at most every :data:`BUDGET_CHECK_INTERVAL` seconds of wall
+        time: the wall clock is read in user space, the process CPU clock is a system call
+        that summed the process's threads in 13 us here after a first run (2 us before its
+        worker threads existed), ~2 % of a gen-alpha step of the slider crank when read
+        once a step; and a system call is where a loaded machine takes the CPU away."""
+        now = time.perf_counter()
+        if now - self._budget_wall < BUDGET_CHECK_INTERVAL:
+            return
+        self._budget_wall = now
         if time.process_time() - self._cpu0 > self.settings.max_cpu_time:
             raise SimulationError(f"CPU time budget of {self.settings.max_cpu_time:g} s exceeded", t)
 
@@ -181,6 +192,11 @@ class Integrator(abc.ABC):
         """Fold ``(max |Phi|, max |B u + Phi_t|)`` of a sample into the counters."""
         self.counters.max_position_drift = max(self.counters.max_position_drift, drift[0])
         self.counters.max_velocity_drift = max(self.counters.max_velocity_drift, drift[1])
+
+
+#: Wall time [s] between two reads of the process CPU clock in a run's budget check: a
+#: budget is overrun by at most this much per thread of the process.
+BUDGET_CHECK_INTERVAL = 0.05
 
 
 def kkt_matrix(M, B) -> np.ndarray:

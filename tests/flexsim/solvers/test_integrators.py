@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from mech_helpers import point_pendulum, run
 
-from flexsim.errors import FlexsimError
+from flexsim.errors import FlexsimError, SimulationError
+from flexsim.solvers.base import SolverSettings
 from flexsim.functions import ConstantSpeed
 from flexsim.mbs import Joint, RigidBody, System
 from flexsim.solvers import available, get_integrator
@@ -97,3 +98,24 @@ def test_locked_mechanism_stops_with_time_and_reason(integrator):
     assert 0.0 < st.t_reached < 1.0  # the pin leaves the reachable band at phi ~ pi/2 - 0.52
     assert "t = " in st.message
     assert all(np.isfinite(r["bodies/slider/position"]).all() for _, r in rec)
+
+
+def test_budget_check_reads_the_cpu_clock_at_most_once_per_interval(monkeypatch):
+    # the process CPU clock is a system call: a check per step reads it only when
+    # BUDGET_CHECK_INTERVAL of wall time has passed, and still stops an exceeded budget
+    import time as _time
+
+    from flexsim.solvers import base
+
+    s = point_pendulum()
+    s.finalize()
+    integ = get_integrator("gen-alpha")(s, SolverSettings(t_end=1.0, max_cpu_time=0.0))
+    reads = []
+    real = _time.process_time
+    monkeypatch.setattr(base.time, "process_time", lambda: reads.append(1) or real() + 1.0)
+    with pytest.raises(SimulationError, match="CPU time budget of 0 s exceeded"):
+        integ.check_budget(0.0)  # the first check reads the clock
+    integ._budget_wall = _time.perf_counter()  # as after a read just now
+    for _ in range(1000):
+        integ.check_budget(0.5)  # within the interval: no read, no error
+    assert len(reads) == 1

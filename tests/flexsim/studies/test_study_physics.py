@@ -138,12 +138,14 @@ def test_first_order_spinning_beam_is_grossly_wrong(tmp_path):
 
 
 def test_stability_map_of_the_stiff_beam(tmp_path):
-    model = flexsim.load(sm.stiff_beam_pendulum(tmp_path, t_end=0.05)).spec
-    # budget 1.5 s: rk45 reaches t = 0.019 s of 0.05 in it (stability-bound, measured);
-    # gen-alpha at 1e-2 needs 0.4 s. (Since issue 15 gen-alpha at 1e-4 weighs the 1 and
-    # 6.5 kHz modes' own errors and resolves their ringing: 2.8k steps, about the budget.)
-    smap = stability_study(model, integrators=["gen-alpha", "rk45-index1"], tolerances=[1e-2, 1e-4], budget=1.5,
-                           reference="gen-alpha", reference_tolerance=1e-7, cache_dir=tmp_path / "cache",
+    model = flexsim.load(sm.stiff_beam_pendulum(tmp_path, t_end=0.2)).spec
+    # The verdicts must not hang on this machine's speed: over 0.2 s the explicit rk45,
+    # held by the 6.5 kHz mode's stability limit, needs 7000-8700 steps and 6-7 CPU-s for
+    # it (measured; at 1e-2 it ends in a step-size underflow at t = 0.17 s, after 6 s), the
+    # A-stable gen-alpha at 1e-2 ~450 steps and 0.17 CPU-s. A budget of 1 s sits ~5x from
+    # each.
+    smap = stability_study(model, integrators=["gen-alpha", "rk45-index1"], tolerances=[1e-2, 1e-4], budget=1.0,
+                           reference="gen-alpha", reference_tolerance=1e-5, cache_dir=tmp_path / "cache",
                            wrong_threshold=0.05)
     got = {(c.method, c.setting): c.verdict for c in smap.cells}
     assert got[("rk45-index1", 1e-2)] == "budget" and got[("rk45-index1", 1e-4)] == "budget"
