@@ -347,9 +347,10 @@ def test_lock_is_exclusive_between_lock_objects(tmp_path):
 @pytest.fixture
 def default_ctrl_c():
     """Python's own SIGINT handler (KeyboardInterrupt) for the test's duration, as in a
-    script: another test in the same worker process may have left a different one in
-    place (the suite showed SIGINT ignored here once in 1341 tests), and what is tested is
-    how the writer delivers a held signal to the handler that was there."""
+    script. The suite may run with SIGINT ignored: a command started in the background
+    (``&``) of a non-interactive shell inherits SIG_IGN for SIGINT, and Python then keeps
+    it (the fresh-clone suite failed this test once so; no test leaves it behind). What is
+    tested is how the writer delivers a held signal to the handler that was there."""
     saved = signal.signal(signal.SIGINT, signal.default_int_handler)
     yield
     signal.signal(signal.SIGINT, saved)
