@@ -21,7 +21,7 @@ from typing import Mapping
 
 import numpy as np
 
-from flexsim.errors import FlexsimError, ResultsError
+from flexsim.errors import FlexsimError, ModelFileError, ResultsError
 
 from .geometry import shape_geometry, sid_geometry
 from .kelvinlet import DEFAULT_EPSILON_FACTOR, DEFAULT_POISSON

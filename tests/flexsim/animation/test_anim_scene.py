@@ -192,3 +192,30 @@ def test_tube_of_beam_nodes_follows_their_rotations():
     twist = np.linalg.norm(tube.modes[0], axis=1) / 0.01
     order = np.argsort(tube.points[:, 0])
     assert np.all(np.diff(twist[order][::8]) >= -1e-9)
+
+
+def test_stored_model_whose_sid_is_gone_is_a_clear_results_error(tmp_path):
+    # the results' model file is gone and the model text stored in them names a SID that is
+    # gone too: the error names the results file and asks for the model, not a NameError
+    from types import SimpleNamespace
+
+    from flexsim.animation.build import load_model_for
+    from flexsim.errors import ResultsError
+
+    text = """
+[simulation]
+t_end = 0.1
+[bodies.rod]
+type = "modal"
+sid = "missing.sid.h5"
+[joints.pin]
+type = "revolute"
+body1 = "world"
+body2 = "rod"
+axis = [0.0, 0.0, 1.0]
+"""
+    motion = SimpleNamespace(path=tmp_path / "run.results.h5", model_path=tmp_path / "model.toml",
+                             model_toml=text)
+    with pytest.raises(ResultsError, match=r"run\.results\.h5: the model stored in the results cannot "
+                                           r"be loaded \(.*missing\.sid\.h5.*\); give the model file explicitly"):
+        load_model_for(motion)
