@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from .spec import *  # noqa: F403 (the package's face hands on the records of spec.__all__)
+from .spec import (JOINT_COORDINATES, JOINT_UNITS, BeamBodySpec, BodySpec, BumpStopSpec, ForceSpec,
+                   FrameSpec, FrictionSpec, JointSpec, JointSpringDamperSpec, LoadSpec, ModalBodySpec,
+                   ModelSpec, OutputSpec, RigidBodySpec, ShapeSpec, SignalSpec, SimulationSpec,
+                   SpringDamperSpec)
 from .spec import __all__ as _RECORDS
 
 

@@ -239,3 +239,13 @@ def test_multi_coordinate_joint_with_only_an_initial_position(write_model):
     pin = load_model(write_model(text)).joints["pin"]
     assert np.allclose(pin.position, [0.0, 0.0, 0.3])
     assert np.allclose(pin.velocity, [0.0, 0.0, 0.0])
+
+
+def test_model_package_exports_every_record_of_spec_by_name():
+    # flexsim.model names the records of flexsim.model.spec explicitly (no star import):
+    # a record added to spec.__all__ must be added there too
+    import flexsim.model as pkg
+    import flexsim.model.spec as spec
+
+    assert set(spec.__all__) <= set(pkg.__all__)
+    assert all(getattr(pkg, name) is getattr(spec, name) for name in spec.__all__)
