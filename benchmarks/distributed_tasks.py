@@ -8,8 +8,8 @@ Measures, on this machine:
 1. the scheduler's overhead per task: 400 no-op tasks through a LocalCluster of 2 workers
    (wall per task), and the round trip of one task (submit -> result, median of 30);
 2. the kernel warm-up per worker (CPU of the worker plugin) against a task's CPU;
-3. a 16-point sweep of ``examples/slider_crank`` (4 drive speeds x 4 friction coefficients)
-   with 1 and 2 workers;
+3. a 16-point sweep of ``examples/slider_crank`` (4 drive speeds x 4 friction coefficients,
+   each point the model file's 10 s, or ``--sweep-t-end``) with 1 and 2 workers;
 4. the four-scene stability map (every shipped scene, 3 adaptive methods x 3 tolerances)
    with 1 and 2 workers, the four scenes' studies run together (``StudyRuns.together``: one
    pool of 36 tasks); the references are computed and cached first (they are 2 runs per
@@ -117,13 +117,15 @@ def _task_figures(runs, wall: float, workers: int) -> dict:
             "core_each_speedup": sum(cpu) / max(per_worker.values()) * occ["busy"]}
 
 
-def sweep_bench(workers: int, out: Path, t_end: float) -> dict:
+def sweep_bench(workers: int, out: Path, t_end: float | None) -> dict:
     from flexsim.studies.executor import StudyRuns
     from flexsim.studies.sweep import run_sweep
 
     model = ROOT / "examples" / "slider_crank" / "model.toml"
     sets = [("joints.drive.drive.speed", [0.6, 0.9, 1.2566370614359172, 1.6]),
-            ("forces.fric.coefficient", [0.025, 0.05, 0.1, 0.2]), ("simulation.t_end", [t_end])]
+            ("forces.fric.coefficient", [0.025, 0.05, 0.1, 0.2])]
+    if t_end is not None:
+        sets.append(("simulation.t_end", [t_end]))
     with StudyRuns(workers=workers, progress=False) as runs:
         if not runs.parallel.in_process:
             runs.pool.client  # noqa: B018 (start the cluster outside the timed part)
@@ -210,17 +212,21 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="two scenes, short sweep runs")
     ap.add_argument("--repeat", type=int, default=3, help="1-vs-2 worker pairs per benchmark (default 3)")
     ap.add_argument("--only", choices=["sweep", "stability"], help="one of the two benchmarks")
+    ap.add_argument("--sweep-t-end", type=float, default=None,
+                    help="end time [s] of each sweep point (default: the model file's, 10 s; the "
+                         "figures before were made with 2 s, 0.4 CPU-s a point)")
     ap.add_argument("-o", "--output", default=str(ROOT / "docs" / "figures" / "distributed.json"))
     args = ap.parse_args(argv)
     from flexsim.studies.output import machine_info
 
     work = Path(tempfile.mkdtemp(prefix="flexsim-dist-bench-"))
-    res = {"machine": machine_info(), "cores": os.cpu_count(), "quick": args.quick, "repeat": args.repeat}
+    res = {"machine": machine_info(), "cores": os.cpu_count(), "quick": args.quick, "repeat": args.repeat,
+           "sweep_t_end": args.sweep_t_end}
     res["overhead"] = overhead(100 if args.quick else 400)
     print("overhead", res["overhead"], flush=True)
     res["data"] = data_sizes()
     print("data", res["data"], flush=True)
-    t_end = 0.5 if args.quick else 2.0
+    t_end = 0.5 if args.quick else args.sweep_t_end
     if args.only in (None, "sweep"):
         res["sweep"] = _pairs("sweep", lambda w: sweep_bench(w, work, t_end), args.repeat)
     if args.only in (None, "stability"):

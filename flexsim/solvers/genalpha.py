@@ -74,6 +74,9 @@ def coefficients(rho_inf: float) -> tuple[float, float, float, float]:
     return am, af, gamma, beta
 
 
+_KKT = None  # (kkt_system, dgesv) once imported: GeneralizedAlpha._kkt_kernels
+
+
 class _NewtonFailure(Exception):
     pass
 
@@ -171,7 +174,9 @@ class GenAlpha(Integrator):
         iw2 = 1.0 / (nv * self._weights(c0) ** 2)
         s.element_states.begin_step(s, t1 - h, c0, u0, h)  # controller states (z)
         prev = None
-        A = np.zeros((nv + nc, nv + nc))
+        kkt_system, dgesv = self._kkt_kernels()
+        A = np.empty((nv + nc, nv + nc), order="F")  # every entry written by kkt_system
+        rhs = np.empty(nv + nc)
         for it in range(self.max_newton):
             c = c0.retract(delta, lay)
             M, f, phi, B, phit = s.dynamics(t1, c, u, lam)
@@ -186,16 +191,13 @@ class GenAlpha(Integrator):
             if self._base_key != h:  # the tangent terms, scaled for this step size
                 self._base = (gp / bp) * self.C + self.K / bp
                 self._base_key = h
-            A[:nv, :nv] = M + self._base
-            if nc:
-                A[:nv, nv:] = B.T
-                A[nv:, :nv] = B
-                rhs = np.concatenate([-r / bp, -phi])
-            else:
-                rhs = -r / bp
-            try:
-                sol = np.linalg.solve(A, rhs)
-            except np.linalg.LinAlgError:
+            # [[M + base, B^T], [B, 0]] [dd; dlam / bp] = [-r / bp; -phi], filled by one
+            # compiled call and solved by LAPACK (np.linalg.solve's checks cost more than
+            # the factorization of these small matrices)
+            kkt_system(M + self._base, np.ascontiguousarray(B), -r / bp, -phi, phi, phi, u, 0.0,
+                       A.T, rhs)
+            _, _, sol, info = dgesv(A, rhs, overwrite_a=1)
+            if info != 0:
                 raise _NewtonFailure("singular iteration matrix (locked or singular mechanism)")
             self.counters.newton_iterations += 1
             dd = sol[:nv]
@@ -231,6 +233,18 @@ class GenAlpha(Integrator):
             prev = norm
         raise _NewtonFailure(f"Newton did not converge in {self.max_newton} iterations")
 
+    @staticmethod
+    def _kkt_kernels():
+        """(:func:`.index1_kernel.kkt_system`, LAPACK's ``dgesv``), imported once."""
+        global _KKT
+        if _KKT is None:
+            from scipy.linalg.lapack import dgesv
+
+            from .index1_kernel import kkt_system
+
+            _KKT = (kkt_system, dgesv)
+        return _KKT
+
     def _project_velocity(self, t, c, u):
         """Mass-orthogonal projection of u on B u + Phi_t = 0 (index-3 gen-alpha leaves an
         O(h^2) velocity drift; the positions are already consistent). M and B are those of
@@ -238,15 +252,12 @@ class GenAlpha(Integrator):
         correction only."""
         M, B, phit = self._last
         nv, nc = len(u), len(phit)
-        A = np.zeros((nv + nc, nv + nc))
-        A[:nv, :nv] = M
-        A[:nv, nv:] = B.T
-        A[nv:, :nv] = B
-        rhs = np.concatenate([np.zeros(nv), -(B @ u + phit)])
-        try:
-            return u + np.linalg.solve(A, rhs)[:nv]
-        except np.linalg.LinAlgError:
-            return u
+        kkt_system, dgesv = self._kkt_kernels()
+        A, rhs = np.empty((nv + nc, nv + nc), order="F"), np.empty(nv + nc)
+        kkt_system(M, np.ascontiguousarray(B), np.zeros(nv), -(B @ u + phit), phit, phit, u, 0.0,
+                   A.T, rhs)
+        _, _, sol, info = dgesv(A, rhs, overwrite_a=1)
+        return u if info != 0 else u + sol[:nv]
 
     def _error(self, h, ud0, ud1, c1):
         """Weighted error of a step of length ``h`` scaled to the run (module docstring):

@@ -39,6 +39,7 @@ name -> number)) replaces the automatic values of the classes it names.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -116,9 +117,13 @@ class ErrorWeights:
         """Weights ``rtol |u| + atol`` of the velocity coordinates, shape (nv,)."""
         return self.atol_velocity + self.rtol * np.abs(u)
 
-    @property
+    @functools.cached_property
     def _rot_unit(self) -> np.ndarray:
-        return np.array([1.0 if k == "rotation" else 0.0 for k in self.classes])
+        # once per run (read-only): built from the class labels it cost ~10 us a call, and
+        # gen-alpha asks for the position weights at every step and every Newton start
+        unit = np.array([1.0 if k == "rotation" else 0.0 for k in self.classes])
+        unit.flags.writeable = False
+        return unit
 
     def index1_atol(self, nb: int, layout) -> np.ndarray:
         """atol of the index-1 state ``[x (3 nb), p (4 nb quaternions), q, u]``; the
