@@ -94,8 +94,13 @@ def _output(args, mesh: str) -> str:
     return out
 
 
-def _plan(args, mesh: str) -> dict:
+def _plan(args, mesh: str, keys: tuple[str, ...] = ()) -> dict:
+    """The checked plan of one reduction; messages spell the options ``keys`` (those a
+    variants file gave) as its keys, the others as the command line's flags."""
     from fembs_py.api import flag_name, reduce_plan
+
+    def spell(name: str) -> str:
+        return name if name in keys else flag_name(name)
 
     if not os.path.isfile(mesh):
         from fembs_py.mesh.read import read_mesh
@@ -106,7 +111,7 @@ def _plan(args, mesh: str) -> dict:
                        geometric_stiffness=args.geometric_stiffness, material=args.material, units=args.units,
                        coupling=args.coupling, nodes=args.nodes, damping=args.damping, order=args.order,
                        fixed_modes=args.fixed_modes, cutoff=args.cutoff, frm_shift=args.frm_shift,
-                       basis=args.basis, validate=not args.no_validate, surface=not args.no_surface, spell=flag_name)
+                       basis=args.basis, validate=not args.no_validate, surface=not args.no_surface, spell=spell)
 
 
 def _variant_output(args, mesh: str, name: str) -> str:
@@ -141,7 +146,7 @@ def _jobs(args) -> list["ReduceJob"]:
         for name, opts in variants.items():
             job = ReduceJob(m, _variant_output(args, m, name), name, tuple(opts.items()))
             try:
-                _plan(with_variant(args, job), m)
+                _plan(with_variant(args, job), m, keys=tuple(opts))
             except FembsError as exc:
                 raise FembsError(f"{args.variants} [variants.{name}]: {exc}") from None
             jobs.append(job)

@@ -93,7 +93,7 @@ def test_one_mesh_under_several_variants(bars, tmp_path, capsys):
 @pytest.mark.parametrize("body, message", [
     ('[variants.ok]\nmodes = 3\n[variants.bad]\nmode = 6\n', r"\[variants\.bad\]: unknown option 'mode'"),
     ('[variants.bad]\nmodes = "six"\n', r"\[variants\.bad\]: modes expects a whole number, got 'six'"),
-    ('[variants.bad]\nmodes = 0\n', r"\[variants\.bad\]: --modes must be a positive number"),
+    ('[variants.bad]\nmodes = 0\n', r"\[variants\.bad\]: modes must be a positive number"),  # the key, not the flag
     ('[variants."a/b"]\nmodes = 3\n', r"variant's name goes into its SID file name"),
     ('[other]\nmodes = 3\n', r"unknown table or key 'other'"),
     ('modes = [\n', r"cannot read the variants file"),
