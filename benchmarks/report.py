@@ -39,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from flexsim.report import write_report  # noqa: E402
-from flexsim.report.browser import find_chromium, load_page, screenshot  # noqa: E402
+from flexsim.report.browser import find_chromium, load_page, load_page_real_time, screenshot  # noqa: E402
 from flexsim.report.page import page, plotly_js, write_page  # noqa: E402
 from flexsim.studies.output import machine_info  # noqa: E402
 
@@ -72,7 +72,16 @@ def measure_loads(html: Path, loads: int, fragment: str = "") -> dict[str, float
         for item in filter(None, res.attributes.get("marks", "").split(";")):
             name, _, ms = item.rpartition("=")
             marks.setdefault(name, []).append(float(ms))
-    return {"page_s": statistics.median(page_ms) / 1e3, "first_s": statistics.median(first_ms) / 1e3, "wall_s": statistics.median(wall),
+    real_first, real_drawn, real_ready, start = [], [], [], []
+    for _ in range(loads):  # as a user opens it: real time (the loads above: virtual time)
+        rt = load_page_real_time(html, fragment=fragment)
+        real_first.append(float(rt.attributes.get("first-ms", "nan")) / 1e3)
+        real_drawn.append(float(rt.attributes.get("load-ms", "nan")) / 1e3)
+        real_ready.append(rt.ready_s)
+        start.append(rt.start_s)
+    return {"real_first_s": statistics.median(real_first), "real_drawn_s": statistics.median(real_drawn),
+            "real_ready_s": statistics.median(real_ready), "start_s": statistics.median(start),
+            "page_s": statistics.median(page_ms) / 1e3, "first_s": statistics.median(first_ms) / 1e3, "wall_s": statistics.median(wall),
             "cpu_s": statistics.median(cpu), "frames": float(res.attributes.get("frames", 0)),
             "plots": float(res.attributes.get("plots", 0)),
             "marks": {k: statistics.median(v) / 1e3 for k, v in marks.items()}}
@@ -81,6 +90,8 @@ def measure_loads(html: Path, loads: int, fragment: str = "") -> dict[str, float
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--results", type=Path, help="results of the engine run (default: run it now)")
+    ap.add_argument("--model", type=Path, help="the model file of --results, if not where it was run "
+                    "(default: the model path the results name)")
     ap.add_argument("--t-end", type=float, default=10.0, help="end time [s] of the engine run (default 10)")
     ap.add_argument("--loads", type=int, default=3, help="browser loads per page (median; default 3)")
     ap.add_argument("--screenshot", type=Path, help="also write a screenshot of the engine page here")
@@ -92,7 +103,7 @@ def main(argv=None) -> int:
         results = args.results or run_engine(tmp, args.t_end)
         html = tmp / "engine.html"
         t0, c0 = time.perf_counter(), time.process_time()
-        rep = write_report(results, html)
+        rep = write_report(results, html, model_path=args.model)
         write_wall, write_cpu = time.perf_counter() - t0, time.process_time() - c0
         empty = write_page(tmp / "empty.html", "<!DOCTYPE html>\n<html><body data-ready=\"1\"></body></html>\n")
         plotly_only = write_page(tmp / "plotly.html", page("plotly.js only", "<p>nothing</p>"))
@@ -109,6 +120,15 @@ def main(argv=None) -> int:
           f"page {rep.size / 1e6:.1f} MB, of which plotly.js {len(plotly_js()) / 1e6:.1f} MB")
     print(f"machine: {machine_info()}; load average {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}")
     print(f"write_report: {write_wall:.2f} s wall, {write_cpu:.2f} s CPU\n")
+    print("Real time (DevTools protocol, no virtual time: as a user opens the page): the page's clock "
+          "from navigation start; browser start-up before it.\n")
+    print("| page | size [MB] | browser start [s] | first screen [s] | all drawn [s] | ready, seen outside [s] |")
+    print("|---|---|---|---|---|---|")
+    for name, size, m in rows:
+        print(f"| {name} | {size:.2f} | {m['start_s']:.2f} | {m['real_first_s']:.2f} | {m['real_drawn_s']:.2f} "
+              f"| {m['real_ready_s']:.2f} |")
+    print("\nVirtual time (``--virtual-time-budget``: the clock runs ahead whenever the page is idle) "
+          "and the whole Chromium process:\n")
     print("| page | size [MB] | first screen, page clock [s] | all drawn, page clock [s] | Chromium wall [s] "
           "| Chromium CPU [s] |")
     print("|---|---|---|---|---|---|")

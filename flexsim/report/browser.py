@@ -189,3 +189,120 @@ def screenshot(page: str | Path, png: str | Path, *, window: tuple[int, int] = W
         raise BrowserError(f"Chromium wrote no screenshot of {page} (exit {proc.returncode}): "
                            f"{proc.stderr.strip()[-800:]}")
     return png
+
+
+@dataclass(frozen=True)
+class RealTimeLoad:
+    """A page opened in real time (no virtual time) through the DevTools protocol.
+
+    Attributes
+    ----------
+    attributes
+        The data attributes of ``<body>`` once the page reported ``ready`` (``first-ms`` and
+        ``load-ms`` are then real milliseconds of the page's own clock).
+    start_s
+        Seconds from starting Chromium until it answered (browser start-up).
+    ready_s
+        Seconds from the navigation command to ``ready``, measured outside the browser.
+    """
+
+    attributes: Mapping[str, str]
+    start_s: float
+    ready_s: float
+
+
+class _Pipe:
+    """The DevTools protocol over Chromium's ``--remote-debugging-pipe``: JSON messages
+    ended by a NUL byte, written to the browser's fd 3, read from its fd 4."""
+
+    def __init__(self, to_browser: int, from_browser: int):
+        self.w, self.r = to_browser, from_browser
+        self.buf = b""
+        self.next_id = 0
+
+    def call(self, method: str, params: dict | None = None, session: str | None = None,
+             timeout: float = 60.0) -> dict:
+        import select
+
+        self.next_id += 1
+        msg = {"id": self.next_id, "method": method, "params": params or {}}
+        if session:
+            msg["sessionId"] = session
+        os.write(self.w, json.dumps(msg).encode() + b"\0")
+        end = time.perf_counter() + timeout
+        while True:
+            while b"\0" in self.buf:
+                raw, self.buf = self.buf.split(b"\0", 1)
+                reply = json.loads(raw)
+                if reply.get("id") == self.next_id:
+                    if "error" in reply:
+                        raise BrowserError(f"Chromium refused {method}: {reply['error']}")
+                    return reply.get("result", {})
+            left = end - time.perf_counter()
+            if left <= 0 or not select.select([self.r], [], [], left)[0]:
+                raise BrowserError(f"Chromium did not answer {method} within {timeout:g} s")
+            chunk = os.read(self.r, 1 << 20)
+            if not chunk:
+                raise BrowserError(f"Chromium closed its DevTools pipe during {method}")
+            self.buf += chunk
+
+
+def load_page_real_time(page: str | Path, *, timeout: float = 120.0, exe: str | None = None,
+                        fragment: str = "", poll_s: float = 0.02) -> RealTimeLoad:
+    """Open ``page`` in headless Chromium, offline, in real time (the DevTools protocol over a
+    pipe; :func:`load_page` lets virtual time run ahead whenever the page is idle, so its
+    page clock is not a user's), and wait until the page's probe reports ``ready``.
+
+    Raises
+    ------
+    BrowserError
+        No Chromium, no DevTools answer, or the page not ready within ``timeout`` [s].
+    """
+    exe = _chromium(exe)
+    page = Path(page).resolve()
+    if not page.is_file():
+        raise BrowserError(f"{page}: no such page")
+    url = page.as_uri() + (f"#{fragment}" if fragment else "")
+    with tempfile.TemporaryDirectory(prefix="flexsim-chromium-") as tmp:
+        args = [a for a in _base_args(exe, str(Path(tmp) / "profile"), 0)
+                if not a.startswith("--virtual-time-budget")] + ["--remote-debugging-pipe", "about:blank"]
+        to_r, to_w = os.pipe()      # the browser reads fd 3
+        from_r, from_w = os.pipe()  # and writes fd 4
+
+        def child_fds():  # (the child closes other descriptors after this: 3 and 4 are kept)
+            w = os.dup(from_w)  # from_w may be 3 itself
+            os.dup2(to_r, 3)
+            os.dup2(w, 4)
+
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL, pass_fds=(3, 4, to_r, from_w),
+                                preexec_fn=child_fds)
+        os.close(to_r)
+        os.close(from_w)
+        pipe = _Pipe(to_w, from_r)
+        try:
+            targets = pipe.call("Target.getTargets", timeout=timeout)["targetInfos"]
+            start_s = time.perf_counter() - t0
+            target = next(t["targetId"] for t in targets if t.get("type") == "page")
+            session = pipe.call("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
+            probe = ("document.body ? JSON.stringify(Object.assign({}, document.body.dataset)) : '{}'")
+            t1 = time.perf_counter()
+            pipe.call("Page.navigate", {"url": url}, session)
+            while True:
+                got = pipe.call("Runtime.evaluate", {"expression": probe, "returnByValue": True}, session)
+                data = json.loads(got.get("result", {}).get("value", "{}") or "{}")
+                if data.get("ready") == "1":
+                    ready_s = time.perf_counter() - t1
+                    break
+                if time.perf_counter() - t1 > timeout:
+                    raise BrowserError(f"{page}: not ready within {timeout:g} s of real time")
+                time.sleep(poll_s)
+        finally:
+            os.close(to_w)
+            os.close(from_r)
+            proc.kill()
+            proc.wait()
+    # dataset's camelCase names as the data attributes load_page reads (firstMs -> first-ms)
+    attributes = {re.sub(r"([A-Z])", lambda m: "-" + m.group(1).lower(), k): str(v) for k, v in data.items()}
+    return RealTimeLoad(attributes, start_s, ready_s)

@@ -23,7 +23,7 @@ import flexsim
 from fembs_py.sid.io import read_sid
 
 from flexsim.report import write_report
-from flexsim.report.browser import find_chromium, load_page, screenshot
+from flexsim.report.browser import find_chromium, load_page, load_page_real_time, screenshot
 from flexsim.report.page import page, write_page
 
 pytestmark = pytest.mark.slow
@@ -89,6 +89,23 @@ def test_report_in_headless_chromium(results, tmp_path, chromium):
     # the bodies cover about 1 % of the 3D view at the initial camera; the legend's three colour
     # swatches (about 16 x 12 px each) are 0.1 % of its 1216 x 562 px: 0.4 % means bodies drawn
     assert chromatic_fraction(png, rect) > 0.004
+
+
+def test_report_opened_in_real_time_reports_its_own_clock(results, tmp_path, chromium):
+    # benchmarks/report.py times a user's opening of the page without virtual time: the
+    # DevTools protocol over a pipe, polling the probe until ready. The page's clock (from
+    # navigation start) and the time measured outside the browser must agree in order: the
+    # first screen before everything drawn, both within the time waited.
+    rep = write_report(results, tmp_path / "run.html", scale=10.0)
+    load = load_page_real_time(rep.output, exe=chromium, fragment="open-all")
+    a = load.attributes
+    assert a["ready"] == "1" and a["errors"] == "0" and a["plots"] == "6", a
+    assert a["frames"] == str(N_SAMPLES)
+    first, drawn = float(a["first-ms"]) / 1e3, float(a["load-ms"]) / 1e3
+    # the page's clock starts at navigation, ours at the navigation command (before it) and
+    # stops at a poll every 20 ms after ready
+    assert 0.0 < first <= drawn <= load.ready_s + 1e-3
+    assert load.start_s > 0.0
 
 
 def test_decimated_plots_show_each_line_min_and_max(results, tmp_path, chromium):
