@@ -263,7 +263,8 @@ def load_page_real_time(page: str | Path, *, timeout: float = 120.0, exe: str | 
     if not page.is_file():
         raise BrowserError(f"{page}: no such page")
     url = page.as_uri() + (f"#{fragment}" if fragment else "")
-    with tempfile.TemporaryDirectory(prefix="flexsim-chromium-") as tmp:
+    # (the profile folder is removed while the browser's last processes may still exit)
+    with tempfile.TemporaryDirectory(prefix="flexsim-chromium-", ignore_cleanup_errors=True) as tmp:
         args = [a for a in _base_args(exe, str(Path(tmp) / "profile"), 0)
                 if not a.startswith("--virtual-time-budget")] + ["--remote-debugging-pipe", "about:blank"]
         to_r, to_w = os.pipe()      # the browser reads fd 3
@@ -277,7 +278,7 @@ def load_page_real_time(page: str | Path, *, timeout: float = 120.0, exe: str | 
         t0 = time.perf_counter()
         proc = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL, pass_fds=(3, 4, to_r, from_w),
-                                preexec_fn=child_fds)
+                                preexec_fn=child_fds, start_new_session=True)
         os.close(to_r)
         os.close(from_w)
         pipe = _Pipe(to_w, from_r)
@@ -301,7 +302,11 @@ def load_page_real_time(page: str | Path, *, timeout: float = 120.0, exe: str | 
         finally:
             os.close(to_w)
             os.close(from_r)
-            proc.kill()
+            # the executable may be a wrapper script: end the browser's whole process group
+            try:
+                os.killpg(proc.pid, 9)
+            except ProcessLookupError:
+                pass
             proc.wait()
     # dataset's camelCase names as the data attributes load_page reads (firstMs -> first-ms)
     attributes = {re.sub(r"([A-Z])", lambda m: "-" + m.group(1).lower(), k): str(v) for k, v in data.items()}
