@@ -91,13 +91,21 @@ class ErrorWeights:
         max_j |q_j| r_j`` (``r_j`` [m] the displacement per unit coordinate, the reach of
         :func:`modal_scales`), over ``r_k``: the coordinate that moves a point by the body's
         present deflection."""
-        out = np.abs(q).astype(float)
-        if self.q_reach is None:
-            return out
-        for a, b in self.q_groups:
-            d = float(np.max(np.abs(q[a:b]) * self.q_reach[a:b], initial=0.0))
-            out[a:b] = d / self.q_reach[a:b]
-        return out
+        if self.q_reach is None or not self.q_groups:
+            return np.abs(q).astype(float)
+        # every modal coordinate is in one group, the groups in order (one per flexible body):
+        # one reduction for all bodies (a loop over the bodies cost 4x as much, 3 calls a step)
+        starts, lengths = self._group_index
+        d = np.maximum.reduceat(np.abs(q) * self.q_reach, starts)
+        return np.repeat(d, lengths) / self.q_reach
+
+    @functools.cached_property
+    def _group_index(self) -> tuple[np.ndarray, np.ndarray]:
+        starts = np.array([a for a, _ in self.q_groups], dtype=np.intp)
+        lengths = np.array([b - a for a, b in self.q_groups], dtype=np.intp)
+        if starts[0] != 0 or int(lengths.sum()) != len(self.q_reach) or (lengths <= 0).any():
+            raise FlexsimError("error weights: the modal groups must tile the modal coordinates")
+        return starts, lengths
 
     def position(self, c, layout, peak=None) -> np.ndarray:
         """Weights ``rtol |y| + atol`` of the position coordinates at configuration ``c``

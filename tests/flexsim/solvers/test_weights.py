@@ -197,3 +197,27 @@ def test_modal_weight_follows_the_body_deflection_and_its_running_peak():
     peak = 10.0 * D / r
     wq = w.position(c, lay, peak)[lay.ix_q]
     np.testing.assert_allclose(wq, w.atol_position[lay.ix_q] + rtol * peak, rtol=1e-12)
+
+
+def test_modal_size_is_each_bodys_deflection_over_each_coordinates_reach():
+    """``D_b / r_k`` with ``D_b = max_j |q_j| r_j`` over body b's coordinates, computed in one
+    reduction for all bodies: the same bits as the definition written per body."""
+    from flexsim.solvers.weights import ErrorWeights
+
+    reach = np.array([0.5, 2.0, 1e-3, 4.0, 0.25, 7.0])
+    groups = ((0, 2), (2, 3), (3, 6))  # three bodies: 2, 1 and 3 modes
+    ew = ErrorWeights(1e-6, np.ones(6), np.ones(6), 1.0, ("modal:a",) * 6, reach, groups)
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        q = rng.normal(size=6) * 10.0 ** rng.uniform(-9, -3, size=6)
+        want = np.empty(6)
+        for a, b in groups:
+            want[a:b] = np.max(np.abs(q[a:b]) * reach[a:b]) / reach[a:b]
+        assert np.array_equal(ew.modal_size(q), want)
+    q = np.zeros(6)
+    q[4] = np.nan
+    size = ew.modal_size(q)
+    assert np.isnan(size[3:]).all() and np.array_equal(size[:3], np.zeros(3))  # NaN stays in its body
+    bad = ErrorWeights(1e-6, np.ones(6), np.ones(6), 1.0, ("modal:a",) * 6, reach, ((0, 2), (3, 6)))
+    with pytest.raises(FlexsimError, match="groups must tile"):
+        bad.modal_size(q)
