@@ -57,6 +57,10 @@ log = logging.getLogger(__name__)
 
 #: absolute tolerance of the stabilizing multipliers: out of the error test (module docstring)
 ALG_ATOL = 1e12
+#: steps of the window in which :class:`MatrixWatch` counts the iteration matrices formed
+MATRIX_WATCH_STEPS = 200
+#: share of those steps with a new matrix above which the run is reported as struggling
+MATRIX_WATCH_SHARE = 0.5
 #: IDA return flags (SUNDIALS ida.h)
 _ROOT_RETURN = 2
 
@@ -144,6 +148,35 @@ class GGLProblem:
         return np.concatenate([Y, z]), np.concatenate([Yp, z])
 
 
+class MatrixWatch:
+    """Says once when IDA forms a new iteration matrix at most of its steps.
+
+    A healthy run reuses a matrix for many steps; a new one at most steps means IDA's Newton
+    iteration keeps failing with fresh matrices (docs/theory-simulator.md 5.5: the engine at
+    1e-5), and the run then costs many times what it should. Counted over windows of
+    ``steps`` accepted steps; :meth:`update` returns the warning text the first time a window's
+    share of matrices exceeds ``share``, else None.
+    """
+
+    def __init__(self, steps: int | None = None, share: float | None = None):
+        self.steps = int(MATRIX_WATCH_STEPS if steps is None else steps)
+        self.share = float(MATRIX_WATCH_SHARE if share is None else share)
+        self._start = (0, 0)  # (steps, matrices) at the window's start
+        self.said = False
+
+    def update(self, t: float, steps: int, matrices: int) -> str | None:
+        s0, m0 = self._start
+        if self.said or steps - s0 < self.steps:
+            return None
+        self._start = (steps, matrices)
+        if matrices - m0 <= self.share * (steps - s0):
+            return None
+        self.said = True
+        return (f"integrator 'ida' at t = {t:.6g} s: a new iteration matrix at {matrices - m0} of the "
+                f"last {steps - s0} steps (its Newton iteration keeps failing); the run may take many "
+                f"times its usual CPU time: radau-index1, or another tolerance, may do better here")
+
+
 @register("ida")
 class IDA(Integrator):
     """SUNDIALS IDA, variable-order BDF, on the stabilized index-2 form (module docstring).
@@ -209,12 +242,16 @@ class IDA(Integrator):
         t = t0
         touts = self.output_times(t0)
         k = 0
+        watch = MatrixWatch()
         while k < len(touts):
             self.check_budget(t)
             res = self._call(solver.step, t, float(self.t_end), method="onestep",
                              tstop=float(self.t_end))
             t, y = float(res.t), np.array(res.y)
             cnt.steps += 1
+            said = watch.update(t, cnt.steps, cnt.jacobian_evaluations)
+            if said:
+                log.warning("%s", said)
             c, u = prob.p1.unpack(y[:nY])
             s.accept(t, c, u)
             prob.p1.accept(t, y[:nY])

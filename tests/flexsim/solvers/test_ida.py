@@ -154,3 +154,30 @@ def test_small_deflection_observed_order(bench, bench_errors):
     for name in cv.SIGNALS:
         slope = np.log10(errs[0][name] / errs[1][name]) / 2.0
         assert slope > (0.7 if name.startswith("bodies.") else 0.85), f"{name}: {errs[0][name]:.2e} -> {errs[1][name]:.2e}"
+
+
+def test_matrix_watch_says_once_when_most_steps_form_a_new_matrix():
+    from flexsim.solvers.ida import MatrixWatch
+
+    w = MatrixWatch(steps=10, share=0.5)
+    assert w.update(0.1, 10, 3) is None            # 3 of 10: healthy
+    assert w.update(0.15, 15, 12) is None          # window not full yet
+    said = w.update(0.2, 20, 12)                   # 9 of the last 10 steps
+    assert said is not None and "t = 0.2 s" in said and "9 of the last 10 steps" in said
+    assert w.update(0.3, 30, 22) is None           # said once
+
+
+def test_a_struggling_run_is_reported(monkeypatch, caplog):
+    """The watch is wired into the run: with a window of 5 steps and a share of -1 (every
+    window counts as struggling) the pendulum run logs the warning once and still finishes."""
+    import logging
+
+    from flexsim.solvers import ida
+
+    monkeypatch.setattr(ida, "MATRIX_WATCH_STEPS", 5)
+    monkeypatch.setattr(ida, "MATRIX_WATCH_SHARE", -1.0)
+    with caplog.at_level(logging.WARNING, logger="flexsim.solvers.ida"):
+        st, _ = _pendulum(1e-5)
+    said = [r.getMessage() for r in caplog.records if "new iteration matrix" in r.getMessage()]
+    assert len(said) == 1 and "radau-index1" in said[0]
+    assert st.status == "ok"
