@@ -3,12 +3,21 @@
 numba compiles one function at a time, in the calling thread and mostly in Python (its
 typing and lowering hold the GIL), so a second thread would not help. The largest compile
 of :meth:`flexsim.mbs.System.warm_up` is :func:`flexsim.mbs.joint_kernels.constraint_rows`
-with its helpers (about half of it); a helper *process* compiles it into the same numba
+with its helpers (about two thirds of it); a helper *process* compiles it into the same numba
 cache folder while the calling process compiles the body, retraction, reaction and
 coordinate kernels. The caller then loads ``constraint_rows`` from the cache (numba writes
 its cache files under a temporary name and renames them, so a file is seen whole or not
 at all). The machine code is the one the caller would have compiled (same sources, same
 compiler, same CPU), so results are identical bit for bit.
+
+The constraint kernel's chain is the longer of the two, so the caller takes part of it: it
+first compiles the position-row helpers (:func:`compile_side` ``"position"``) while the helper
+process starts from the direction-row helpers; each process loads from the cache what the
+other has finished when it gets there (numba looks in the cache before it compiles a
+function), and the helper then types ``constraint_rows`` on top of both. Measured on the
+slider crank, 2-core AMD EPYC, eight alternating pairs of cold runs: first run 12.6-19.7 s wall
+(median 15.0) against 14.5-21.0 (median 16.9) with the whole chain in the helper, 10 % less CPU
+(less compiled twice); docs/benchmarks-simulator.md.
 
 Only when the cache has no entry for ``constraint_rows`` yet (the first run after an
 install, an upgrade or a change of the kernels' sources) and a second core is free (see
@@ -18,6 +27,9 @@ If the helper cannot start or fails, the caller compiles the kernel itself as be
 
 The helper compiles by calling the kernel on empty arrays of the argument types a system
 passes (C-contiguous float64 and int64 arrays, Python ints, a bool); see :func:`compile_rows`.
+The row helpers are compiled for the signatures ``constraint_rows`` calls them with
+(:func:`row_helpers`; a test checks them against numba's own typing, so that no second
+specialization is compiled).
 """
 
 from __future__ import annotations
@@ -32,10 +44,54 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 
-def compile_rows() -> None:
-    """Compile (or load) :func:`~flexsim.mbs.joint_kernels.constraint_rows` for the argument
-    types :meth:`flexsim.mbs.program.ConstraintProgram.rows` passes, on empty arrays."""
+#: the two sides of the constraint rows' helpers (:func:`row_helpers`)
+SIDES = ("position", "direction")
+
+
+def row_helpers(side: str) -> list[tuple]:
+    """``(dispatcher, signature)`` of the helpers of one side of
+    :func:`~flexsim.mbs.joint_kernels.constraint_rows` (``"position"``: point rows,
+    ``"direction"``: direction and angular-velocity rows), callees first, with the argument
+    types the kernel calls them with (C-contiguous int64 / float64 arrays, int64, float64, bool,
+    3-tuples of float64)."""
+    from numba import types as nt
+
     from . import joint_kernels as jk
+
+    if side not in SIDES:
+        raise ValueError(f"side must be one of {SIDES}, got {side!r}")
+    i, f, b = nt.int64, nt.float64, nt.boolean
+    i2 = nt.Array(nt.int64, 2, "C")
+    f1, f2, f3 = (nt.Array(nt.float64, d, "C") for d in (1, 2, 3))
+    v3 = nt.UniTuple(nt.float64, 3)
+    if side == "position":
+        return [(jk._p1q, (f1, i, f1)),
+                (jk._position, (i2, f2, f1, i, f2, f3, f1, f1, b)),
+                (jk._position_into, (i2, f2, f1, i, f2, f3, f1, f2, f2, f3)),
+                (jk._add_pos_row, (f2, i, f, f, f, f, i2, i, f2, f3, i, f3))]
+    return [(jk._psi, (i2, f1, i)),
+            (jk._dir_scalar, (i2, f2, f1, i, f1, f3, f1)),
+            (jk._add_dir_row, (f2, i, v3, i2, f1, i, v3, v3, f3)),
+            (jk._direction, (i2, f2, f1, i, f1, f3, f1, f1, b)),
+            (jk._omega, (i2, f1, i, f3, f1, b)),
+            (jk._add_om_row, (f2, i, f, f1, i2, f1, i, f3))]
+
+
+def compile_side(side: str) -> None:
+    """Compile (or load from numba's cache) the row helpers of one side (:func:`row_helpers`),
+    without running them."""
+    for dispatcher, signature in row_helpers(side):
+        dispatcher.compile(signature)
+
+
+def compile_rows(first: str | None = "direction") -> None:
+    """Compile (or load) :func:`~flexsim.mbs.joint_kernels.constraint_rows` for the argument
+    types :meth:`flexsim.mbs.program.ConstraintProgram.rows` passes, on empty arrays; the row
+    helpers of side ``first`` before it (None: in the order the kernel's typing meets them)."""
+    from . import joint_kernels as jk
+
+    if first is not None:
+        compile_side(first)
 
     i2 = np.zeros((0, 4), dtype=np.int64)
     f2 = np.zeros((0, 3))

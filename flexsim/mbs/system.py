@@ -235,6 +235,10 @@ class System:
 
             helper = Helper.start()
         try:
+            if helper is not None:
+                from .precompile import compile_side
+
+                compile_side("position")  # the helper process starts from the other side
             ev = self.evaluate(0.0, c, u, lam[:self.nc])
             ev.mass_matrix_and_body_forces()
             c.retract(u, self.layout)

@@ -106,10 +106,13 @@ def _compiled_in_process(cache: Path, env_extra=None) -> list[str]:
 def test_the_constraint_kernel_is_compiled_by_the_helper_process_on_an_empty_cache_only(tmp_path):
     cache = tmp_path / "numba-cache"
     cold = _compiled_in_process(cache, {"FLEXSIM_COMPILE_HELPER": "1"})  # also on a busy machine
-    # the caller compiled the body kernel itself and loaded the constraint kernel (with its
-    # helpers) that the helper process had put into the cache meanwhile
+    # the caller compiled the body kernel itself and loaded the constraint kernel that the
+    # helper process had put into the cache meanwhile (which of the row helpers each process
+    # compiled and which it loaded depends on their timing; each is compiled at most once here)
     assert "body_equations" in cold and "_coordinates" in cold
-    assert "constraint_rows" not in cold and "_position_into" not in cold
+    assert "constraint_rows" not in cold
+    ours = [n for n in cold if n != "impl"]  # (numba's own overloads are all called impl)
+    assert len(ours) == len(set(ours)), cold
     assert "hermite" not in cold  # no dense output: its kernel is not compiled
     assert _compiled_in_process(cache) == []  # warm: nothing compiled, no helper needed
 
@@ -150,3 +153,36 @@ def test_the_helper_is_used_only_when_a_second_core_is_free(monkeypatch):
     assert not precompile.wanted()
     monkeypatch.setenv("FLEXSIM_COMPILE_HELPER", "1")
     assert precompile.wanted()
+
+
+_HELPER_SIGNATURES = """
+import json
+from numba.core import types
+from flexsim.mbs import precompile
+
+precompile.compile_rows(first=None)  # the helpers typed by the kernel itself, in its order
+out = {}
+for side in precompile.SIDES:
+    for disp, sig in precompile.row_helpers(side):
+        out[disp.py_func.__name__] = [[str(a) for a in s] == [str(a) for a in sig] for s in disp.signatures]
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_the_row_helpers_are_compiled_for_the_signatures_the_constraint_kernel_uses(tmp_path):
+    """``compile_side`` compiles each row helper for exactly the one signature numba's typing
+    of ``constraint_rows`` gives it (else the first run would compile a useless variant)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-c", _HELPER_SIGNATURES], cwd=ROOT, env=env, check=True,
+                         capture_output=True, text=True, timeout=1800).stdout
+    match = json.loads(out.strip().splitlines()[-1])
+    assert len(match) == 10, match
+    assert all(m == [True] for m in match.values()), match
+
+
+def test_row_helpers_refuse_an_unknown_side():
+    from flexsim.mbs import precompile
+
+    with pytest.raises(ValueError, match="side must be one of"):
+        precompile.row_helpers("both")
