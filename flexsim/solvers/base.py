@@ -146,8 +146,7 @@ class Integrator(abc.ABC):
         self.counters = Counters()
         opts = dict(settings.options)
         self.options = opts
-        self._cpu0 = time.process_time()
-        self._budget_wall = -math.inf  # wall clock [s] of the last budget check
+        self._budget = CpuBudget(settings.max_cpu_time)
         self.t_end = float(settings.t_end)
         if not self.t_end > 0:
             raise FlexsimError(f"t_end must be positive, got {settings.t_end!r}")
@@ -168,17 +167,9 @@ class Integrator(abc.ABC):
 
     # ------------------------------------------------------------ helpers
     def check_budget(self, t: float) -> None:
-        """SimulationError once the run's CPU time exceeds ``settings.max_cpu_time``. The
-        process clock is read at most every :data:`BUDGET_CHECK_INTERVAL` seconds of wall
-        time: the wall clock is read in user space, the process CPU clock is a system call
-        that summed the process's threads in 13 us here after a first run (2 us before its
-        worker threads existed), ~2 % of a gen-alpha step of the slider crank when read
-        once a step; and a system call is where a loaded machine takes the CPU away."""
-        now = time.perf_counter()
-        if now - self._budget_wall < BUDGET_CHECK_INTERVAL:
-            return
-        self._budget_wall = now
-        if time.process_time() - self._cpu0 > self.settings.max_cpu_time:
+        """SimulationError once the run's CPU time exceeds ``settings.max_cpu_time``
+        (read as :class:`CpuBudget` reads it)."""
+        if self._budget.exceeded():
             raise SimulationError(f"CPU time budget of {self.settings.max_cpu_time:g} s exceeded", t)
 
     def output_times(self, t0: float) -> np.ndarray:
@@ -197,6 +188,29 @@ class Integrator(abc.ABC):
 #: Wall time [s] between two reads of the process CPU clock in a run's budget check: a
 #: budget is overrun by at most this much per thread of the process.
 BUDGET_CHECK_INTERVAL = 0.05
+
+
+class CpuBudget:
+    """The process CPU time [s] used since this object was made, against ``limit`` [s].
+
+    :meth:`exceeded` reads the process CPU clock at most every :data:`BUDGET_CHECK_INTERVAL`
+    seconds of wall time: the wall clock is read in user space, the process CPU clock is a
+    system call that summed the process's threads in 13 us here after a first run (2 us
+    before its worker threads existed), ~2 % of a gen-alpha step of the slider crank when
+    read once a step; and a system call is where a loaded machine takes the CPU away.
+    """
+
+    def __init__(self, limit: float):
+        self.limit = float(limit)
+        self.start = time.process_time()
+        self._wall = -math.inf  # wall clock [s] of the last read
+
+    def exceeded(self) -> bool:
+        now = time.perf_counter()
+        if now - self._wall < BUDGET_CHECK_INTERVAL:
+            return False
+        self._wall = now
+        return time.process_time() - self.start > self.limit
 
 
 def kkt_matrix(M, B) -> np.ndarray:
@@ -271,7 +285,7 @@ def accelerations_fixed_point(system, t, c, u, B, rhs, lam, passes=None):
     # only the multiplier-dependent elements and back-substitutes (a pass was a whole
     # evaluation and a solve: the slider crank's right side took 350 us for ~10 passes).
     ev = system.evaluate(t, c, u, lam)
-    M, f_state = ev.mass_matrix_and_body_forces()
+    M, _ = ev.mass_matrix_and_body_forces()
     dependent = [fe for fe in system.forces if fe.uses_lambda]
     for fe in system.forces:
         if not fe.uses_lambda:

@@ -218,27 +218,21 @@ def simulator_runner(model, settings: RunSettings) -> RunOutcome:
     """
     from flexsim.build import build_system
     from flexsim.simulate import simulate
-    from flexsim.solvers.base import BUDGET_CHECK_INTERVAL
+    from flexsim.solvers.base import CpuBudget
 
     ss = simulation_settings(model, settings)
     names = [s.text for s in model.outputs.signals]
     times: list[float] = []
     values: list[list[float]] = []
-    cpu0 = time.process_time()
-    hard_limit = 2.0 * ss.max_cpu_time
+    budget = CpuBudget(2.0 * ss.max_cpu_time)
+    cpu0 = budget.start
 
     def on_output(t, record):
         times.append(float(t))
         values.append([float(record[f"signals/{n}"]) for n in names])
 
-    last_check = [-math.inf]  # wall clock of the last read of the CPU clock (base.check_budget)
-
     def progress(t, t_end):
-        now = time.perf_counter()
-        if now - last_check[0] < BUDGET_CHECK_INTERVAL:
-            return
-        last_check[0] = now
-        if time.process_time() - cpu0 > hard_limit:
+        if budget.exceeded():
             raise SimulationError(f"CPU time budget of {ss.max_cpu_time:g} s exceeded", t)
 
     system = build_system(model)

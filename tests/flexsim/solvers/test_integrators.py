@@ -115,7 +115,7 @@ def test_budget_check_reads_the_cpu_clock_at_most_once_per_interval(monkeypatch)
     monkeypatch.setattr(base.time, "process_time", lambda: reads.append(1) or real() + 1.0)
     with pytest.raises(SimulationError, match="CPU time budget of 0 s exceeded"):
         integ.check_budget(0.0)  # the first check reads the clock
-    integ._budget_wall = _time.perf_counter()  # as after a read just now
+    integ._budget._wall = _time.perf_counter()  # as after a read just now
     for _ in range(1000):
         integ.check_budget(0.5)  # within the interval: no read, no error
     assert len(reads) == 1
