@@ -74,9 +74,6 @@ def coefficients(rho_inf: float) -> tuple[float, float, float, float]:
     return am, af, gamma, beta
 
 
-_KKT = None  # (kkt_system, dgesv) once imported: GeneralizedAlpha._kkt_kernels
-
-
 class _NewtonFailure(Exception):
     pass
 
@@ -125,6 +122,13 @@ class GenAlpha(Integrator):
         self.h_max = float(o.get("h_max", self.dt_out))
         self.events = bool(o.get("events", True)) and self.adaptive
         self.K = self.C = None
+        # the Newton matrix and the velocity projection: filled by one compiled call, solved
+        # by LAPACK (imported here, when a run is set up: the registry imports this module)
+        from scipy.linalg.lapack import dgesv
+
+        from .index1_kernel import kkt_system
+
+        self._kkt_kernels = (kkt_system, dgesv)
         self.jac_fresh = False
         self.theta = 1.0  # Newton contraction rate, unknown at the start
         self._base_key = None
@@ -174,7 +178,7 @@ class GenAlpha(Integrator):
         iw2 = 1.0 / (nv * self._weights(c0) ** 2)
         s.element_states.begin_step(s, t1 - h, c0, u0, h)  # controller states (z)
         prev = None
-        kkt_system, dgesv = self._kkt_kernels()
+        kkt_system, dgesv = self._kkt_kernels
         A = np.empty((nv + nc, nv + nc), order="F")  # every entry written by kkt_system
         rhs = np.empty(nv + nc)
         for it in range(self.max_newton):
@@ -233,18 +237,6 @@ class GenAlpha(Integrator):
             prev = norm
         raise _NewtonFailure(f"Newton did not converge in {self.max_newton} iterations")
 
-    @staticmethod
-    def _kkt_kernels():
-        """(:func:`.index1_kernel.kkt_system`, LAPACK's ``dgesv``), imported once."""
-        global _KKT
-        if _KKT is None:
-            from scipy.linalg.lapack import dgesv
-
-            from .index1_kernel import kkt_system
-
-            _KKT = (kkt_system, dgesv)
-        return _KKT
-
     def _project_velocity(self, t, c, u):
         """Mass-orthogonal projection of u on B u + Phi_t = 0 (index-3 gen-alpha leaves an
         O(h^2) velocity drift; the positions are already consistent). M and B are those of
@@ -252,7 +244,7 @@ class GenAlpha(Integrator):
         correction only."""
         M, B, phit = self._last
         nv, nc = len(u), len(phit)
-        kkt_system, dgesv = self._kkt_kernels()
+        kkt_system, dgesv = self._kkt_kernels
         A, rhs = np.empty((nv + nc, nv + nc), order="F"), np.empty(nv + nc)
         kkt_system(M, np.ascontiguousarray(B), np.zeros(nv), -(B @ u + phit), phit, phit, u, 0.0,
                    A.T, rhs)
