@@ -142,6 +142,20 @@ def test_fixed_point_with_one_factorization_solves_the_friction_equations():
     phi, B, phit, rhs = s.constraints(0.2, c, u)
     ud, lam, passes = accelerations_fixed_point(s, 0.2, c, u, B, rhs, np.zeros(len(phi)))
     assert 1 < passes < 30  # friction reads the multipliers: more than one pass, and converged
+    # The passes are a contraction, and the stop is the first pass whose change is within
+    # LAMBDA_RTOL of the multipliers (the same passes, replayed with a fixed count from the
+    # same start, give the sequence of iterates).
+    from flexsim.solvers.base import LAMBDA_RTOL
+
+    iterates = [np.zeros(len(phi))] + [
+        accelerations_fixed_point(s, 0.2, c, u, B, rhs, np.zeros(len(phi)), k)[1]
+        for k in range(1, passes + 1)]
+    assert np.array_equal(iterates[-1], lam)
+    changes = [np.abs(b - a).max() for a, b in zip(iterates, iterates[1:])]
+    size = np.abs(lam).max()
+    # (below 1e-14 of the multipliers a change is round-off, with no rate to check)
+    assert all(d1 < 0.9 * d0 for d0, d1 in zip(changes[:-1], changes[1:]) if d1 > 1e-14 * size), changes
+    assert changes[-1] <= LAMBDA_RTOL * size < changes[-2], changes[-2:]
     M, f, _ = s.mass_force(0.2, c, u, lam)
     scale = max(np.abs(f).max(), np.abs(B.T @ lam).max())
     # the fixed point stops at a multiplier change of 1e-12 of their size; a contraction of
