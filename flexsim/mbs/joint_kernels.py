@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernels import _axpy, _cross, _mm, _mv, _vm
+from .kernels import _axpy, _cross, _mm, _mv, _vm, inner
 from .kernels import expm3 as _expm
 
 POINT, DOT, PERP, ANGLE, SLIDE, SCREW = 0, 1, 2, 3, 4, 5
@@ -35,12 +35,12 @@ POINT, DOT, PERP, ANGLE, SLIDE, SCREW = 0, 1, 2, 3, 4, 5
 # bool handed down from its Python caller, so that each helper has one specialization.
 
 
-@njit(cache=True)
+@inner
 def _dot3(a, b):  # pragma: no cover - compiled
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True)
+@inner
 def _p1q(P1, nq, v):  # pragma: no cover - compiled
     """(Phi1 @ v).reshape(3, nq) for the flat (3 nq, nq) Phi1."""
     out = np.zeros((3, nq))
@@ -53,7 +53,7 @@ def _p1q(P1, nq, v):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True)
+@inner
 def _psi(FI, FM, i):  # pragma: no cover - compiled
     """Psi (3, nq) of frame i: small rotation of the frame per mode."""
     nq = FI[i, 1]
@@ -61,7 +61,7 @@ def _psi(FI, FM, i):  # pragma: no cover - compiled
     return FM[o:o + 3 * nq].reshape(3, nq)
 
 
-@njit(cache=True)
+@inner
 def _position(FI, FS, FM, i, x, R, q, u, with_u):  # pragma: no cover - compiled
     """``(p, s, Phi, pd, pq)`` of frame i (world axes; pd, pq zero without u)."""
     b = FI[i, 0]
@@ -109,7 +109,7 @@ def _position(FI, FS, FM, i, x, R, q, u, with_u):  # pragma: no cover - compiled
     return p, s, Phi, pd, pq
 
 
-@njit(cache=True)
+@inner
 def _direction(FI, FS, FM, i, n, R, q, u, with_u):  # pragma: no cover - compiled
     """``(a, a_b, a0, ad, aq)``: the frame-fixed unit vector n in world and body axes."""
     a0 = np.zeros(3)
@@ -145,7 +145,7 @@ def _direction(FI, FS, FM, i, n, R, q, u, with_u):  # pragma: no cover - compile
     return a, a_b, a0, ad, aq
 
 
-@njit(cache=True)
+@inner
 def _dir_scalar(FI, FS, FM, i, n, R, q):  # pragma: no cover - compiled
     """Allocation-free :func:`_direction` without rates: ``(a0, a_b, a)`` as float tuples."""
     n0, n1, n2 = n[0], n[1], n[2]
@@ -177,7 +177,7 @@ def _dir_scalar(FI, FS, FM, i, n, R, q):  # pragma: no cover - compiled
     return (a0x, a0y, a0z), (bx, by, bz), (ax, ay, az)
 
 
-@njit(cache=True)
+@inner
 def _add_dir_row(B, r, vec, FI, FM, i, a_b, a0, R):  # pragma: no cover - compiled
     """B[r] += vec^T da/du of frame i: ``[0, a_b x R^T vec, Psi^T (a0 x R^T vec)]`` (the
     vectors as float 3-tuples: one specialization, no allocation)."""
@@ -202,7 +202,7 @@ def _add_dir_row(B, r, vec, FI, FM, i, a_b, a0, R):  # pragma: no cover - compil
             B[r, vo + 6 + k] += FM[o + k] * cx + FM[o + nq + k] * cy + FM[o + 2 * nq + k] * cz
 
 
-@njit(cache=True)
+@inner
 def _position_into(FI, FS, FM, i, x, R, q, FP, FSS, FPHI):  # pragma: no cover - compiled
     """Allocation-free :func:`_position` without rates into rows i of FP, FSS, FPHI."""
     b = FI[i, 0]
@@ -241,7 +241,7 @@ def _position_into(FI, FS, FM, i, x, R, q, FP, FSS, FPHI):  # pragma: no cover -
         FP[i, a] = x[b, a] + R[b, a, 0] * sx + R[b, a, 1] * sy + R[b, a, 2] * sz
 
 
-@njit(cache=True)
+@inner
 def _add_pos_row(B, r, sign, v0, v1, v2, FI, i, S, PHI, k, R):  # pragma: no cover - compiled
     """B[r] += sign * v^T dp/du of frame i, ``[v, s x R^T v, Phi^T R^T v]`` with s = S[k] and
     Phi = PHI[k] (3, >= nq), e.g. the frame cache's rows (indexed, not sliced: a view would
@@ -264,7 +264,7 @@ def _add_pos_row(B, r, sign, v0, v1, v2, FI, i, S, PHI, k, R):  # pragma: no cov
         B[r, vo + 6 + m] += sign * (PHI[k, 0, m] * r0 + PHI[k, 1, m] * r1 + PHI[k, 2, m] * r2)
 
 
-@njit(cache=True)
+@inner
 def _omega(FI, FM, i, R, u, with_u):  # pragma: no cover - compiled
     """``(om, wq)``: angular velocity [rad/s] and its velocity-product rate, world axes."""
     b = FI[i, 0]
@@ -281,7 +281,7 @@ def _omega(FI, FM, i, R, u, with_u):  # pragma: no cover - compiled
     return _mv(Rb, w), z
 
 
-@njit(cache=True)
+@inner
 def _add_om_row(B, r, sign, vec, FI, FM, i, R):  # pragma: no cover - compiled
     """B[r] += sign * vec^T dom/du: ``[0, R^T vec, Psi^T R^T vec]``."""
     b = FI[i, 0]
@@ -298,7 +298,7 @@ def _add_om_row(B, r, sign, vec, FI, FM, i, R):  # pragma: no cover - compiled
             B[r, vo + 6 + k] += sign * pr[k]
 
 
-@njit(cache=True)
+@inner
 def _coordinate(kind, f1, f2, V, FI, FS, FM, x, R, q, u, with_u, G, r):  # pragma: no cover
     """Joint coordinate of an angle (kind 3) or slide (kind 4): ``(raw value, rate, quad)``;
     its Jacobian row is added to ``G[r]``. The angle is in (-pi, pi] (unwrapped by the caller)."""
@@ -503,7 +503,7 @@ def joint_coordinates(CI, CV, FI, FS, FM, x, R, q, u, nv):
     return vals, rates
 
 
-@njit(cache=True)
+@inner
 def _frame_rotation(FI, FS, FM, i, R, q):  # pragma: no cover - compiled
     """Frame -> world rotation, the elastic rotation as an exponential (FrameKin.rotation)."""
     A0 = FS[i, 3:12].copy().reshape(3, 3)

@@ -17,11 +17,40 @@ helpers below do the same arithmetic in the same order.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import njit
+from numba.core.registry import CPUDispatcher
 
 
-@njit(cache=True)
+class _InnerKernel(CPUDispatcher):
+    """A compiled helper that only compiled kernels call (see :func:`inner`)."""
+
+    def __call__(self, *args, **kwargs):
+        # compiled without a CPython entry point: numba's call from Python would jump to address 0
+        raise TypeError(f"{self.py_func.__module__}.{self.py_func.__qualname__} is compiled for "
+                        "calls from compiled kernels only; call its .py_func from Python")
+
+
+def inner(func):
+    """``njit(cache=True)`` for a helper that only other compiled kernels call.
+
+    numba gives every compiled function a CPython entry point and a C-callable wrapper, which a
+    helper inlined into its callers never uses; leaving both out takes about 9 % off the
+    first run's compile (slider crank, 16.3 against 14.9 CPU-s, docs/benchmarks-simulator.md).
+    The machine code of the helper and of its callers is the same. Calling such a helper from
+    Python raises ``TypeError`` (its ``py_func`` is the plain Python function).
+    """
+    if numba.config.DISABLE_JIT:
+        return func
+    disp = _InnerKernel(py_func=func, locals={}, targetoptions={
+        "nopython": True, "boundscheck": None,
+        "no_cpython_wrapper": True, "no_cfunc_wrapper": True})
+    disp.enable_caching()
+    return disp
+
+
+@inner
 def _mv(A, x):  # pragma: no cover - compiled
     """A @ x by loops: numba's BLAS call costs more than the arithmetic at these sizes."""
     m, n = A.shape
@@ -34,7 +63,7 @@ def _mv(A, x):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True)
+@inner
 def _vm(x, A):  # pragma: no cover - compiled
     """x @ A (= A.T @ x) by loops."""
     m, n = A.shape
@@ -46,7 +75,7 @@ def _vm(x, A):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True)
+@inner
 def _mm(A, B):  # pragma: no cover - compiled
     """A @ B by loops."""
     m, n = A.shape
@@ -60,7 +89,7 @@ def _mm(A, B):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True)
+@inner
 def _cross(a, b):  # pragma: no cover - compiled
     """a x b of 3-vectors."""
     out = np.empty(3)
@@ -70,7 +99,7 @@ def _cross(a, b):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True)
+@inner
 def _skew(v):  # pragma: no cover - compiled
     """The cross-product matrix of a 3-vector: ``_skew(v) @ a = v x a``."""
     S = np.zeros((3, 3))
@@ -83,7 +112,7 @@ def _skew(v):  # pragma: no cover - compiled
     return S
 
 
-@njit(cache=True)
+@inner
 def _axpy(a, c, b):  # pragma: no cover - compiled
     """New array a + c b (1-D; c = 1 or -1 give a + b, a - b exactly)."""
     out = np.empty(a.shape[0])
@@ -92,14 +121,14 @@ def _axpy(a, c, b):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True)
+@inner
 def _acc(a, c, b):  # pragma: no cover - compiled
     """a += c b in place (1-D)."""
     for i in range(a.shape[0]):
         a[i] += c * b[i]
 
 
-@njit(cache=True)
+@inner
 def _acc2(A, c, b):  # pragma: no cover - compiled
     """A += c b.reshape(A.shape) in place (A 2-D C-contiguous, b 1-D of A.size)."""
     m, n = A.shape
@@ -188,7 +217,7 @@ def body_equations(m, md0, md1, J0, J1, Ct0, Ct1, Cr0, Cr1, Me, Ke, De, Grf, Gef
     return M, f
 
 
-@njit(cache=True)
+@inner
 def expm3(t0, t1, t2):  # pragma: no cover - compiled
     """Rotation matrix of the rotation vector (t0, t1, t2) [rad] (Rodrigues; Taylor series to
     O(a^4) below a^2 = 1e-12, exact to double precision there)."""
@@ -235,7 +264,7 @@ def retract(x, R, q, delta, off, qoff, nqb):  # pragma: no cover - compiled
     return xn, Rn, qn
 
 
-@njit(cache=True)
+@inner
 def _tangent_inverse(t):  # pragma: no cover - compiled
     """Inverse of the right tangent operator of SO(3),
     T(t)^-1 = I + 1/2 t~ + (1/a^2 - (1 + cos a)/(2 a sin a)) t~^2."""

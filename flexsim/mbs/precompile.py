@@ -21,7 +21,7 @@ slider crank, 2-core AMD EPYC, eight alternating pairs of cold runs: first run 1
 
 Only when the cache has no entry for ``constraint_rows`` yet (the first run after an
 install, an upgrade or a change of the kernels' sources) and a second core is free (see
-:func:`wanted`); a warm cache starts no process.
+:func:`wanted`, which looks only when the cache is cold); a warm cache starts no process.
 If the helper cannot start or fails, the caller compiles the kernel itself as before
 (logged at DEBUG): the helper can only save time, never change a result.
 
@@ -109,22 +109,66 @@ def child_env(**extra: str) -> dict[str, str]:
     return env
 
 
+#: How long :func:`idle_cores` watches the processor counters [s].
+IDLE_WINDOW = 0.1
+
+
+def _cpu_counters() -> tuple[int, int, int]:
+    """``(idle, total, cpus)`` of Linux's ``/proc/stat`` (clock ticks since boot; idle includes
+    iowait; total leaves out guest time, which user time already holds)."""
+    with open("/proc/stat", encoding="ascii") as f:
+        lines = f.read().splitlines()
+    fields = lines[0].split()
+    if fields[0] != "cpu" or len(fields) < 5:
+        raise ValueError(f"unexpected first line of /proc/stat: {lines[0]!r}")
+    ticks = [int(v) for v in fields[1:9]]
+    cpus = sum(1 for line in lines[1:] if line.startswith("cpu"))
+    return ticks[3] + ticks[4], sum(ticks), max(cpus, 1)
+
+
+def idle_cores(window: float = IDLE_WINDOW) -> float | None:
+    """How many of the machine's cores were idle over the next ``window`` seconds (Linux:
+    ``/proc/stat``); None where that cannot be read."""
+    import time
+
+    try:
+        idle0, total0, cpus = _cpu_counters()
+        time.sleep(window)
+        idle1, total1, _ = _cpu_counters()
+    except (OSError, ValueError, IndexError):
+        return None
+    if total1 <= total0:
+        return None
+    return cpus * (idle1 - idle0) / (total1 - total0)
+
+
 def wanted() -> bool:
     """Whether to use a helper process: ``FLEXSIM_COMPILE_HELPER`` = ``1`` always, ``0``
-    never; unset (``auto``): when a second core is free, i.e. the 1-minute load average is
-    below the number of cores minus one (on a busy machine the helper would only add its
-    duplicated work, ~3.5 CPU-s of ~18, to the compile: the helpers both need are compiled
-    twice). On an idle 2-core machine it takes the slider crank's compile from ~17.8 CPU-s
-    in one process to ~9.3 in the run beside ~11.9 in the helper (docs/benchmarks-simulator.md)."""
+    never; unset (``auto``): when this process may use two cores and two are idle now
+    (:func:`idle_cores` >= 1.5 over 0.1 s; where that cannot be read, the 1-minute load average
+    below the cores minus one). On a busy machine the helper would only add its duplicated
+    work, ~3.5 CPU-s of ~18, to the compile: the helpers both need are compiled twice. The
+    load average alone is not enough: it lags by a minute, so right after ``pip install`` (or
+    another first run) it calls an idle machine busy. On an idle 2-core machine the helper
+    takes the slider crank's compile from ~17.8 CPU-s in one process to ~9.3 in the run beside
+    ~11.9 in the helper (docs/benchmarks-simulator.md)."""
     mode = os.environ.get("FLEXSIM_COMPILE_HELPER", "auto").strip().lower()
     if mode in ("0", "1"):
         return mode == "1"
-    cores = os.cpu_count() or 1
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not on this platform
+        usable = os.cpu_count() or 1
+    if usable < 2:
+        return False
+    idle = idle_cores()
+    if idle is not None:
+        return idle >= 1.5
     try:
         load = os.getloadavg()[0]
     except (OSError, AttributeError):  # no load average on this platform: assume idle
         load = 0.0
-    return cores >= 2 and load < cores - 1
+    return load < (os.cpu_count() or 1) - 1
 
 
 def rows_cached() -> bool:
@@ -151,7 +195,7 @@ class Helper:
 
     @classmethod
     def start(cls) -> Helper | None:
-        if not wanted() or rows_cached():
+        if rows_cached() or not wanted():
             return None
         env = child_env(FLEXSIM_COMPILE_HELPER="0")
         try:

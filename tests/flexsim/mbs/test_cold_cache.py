@@ -143,16 +143,44 @@ def test_the_helper_is_used_only_when_a_second_core_is_free(monkeypatch):
     from flexsim.mbs import precompile
 
     monkeypatch.delenv("FLEXSIM_COMPILE_HELPER", raising=False)
+    monkeypatch.setattr(precompile.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    monkeypatch.setattr(precompile, "idle_cores", lambda: 1.9)
+    monkeypatch.setattr(precompile.os, "getloadavg", lambda: (1.8, 1.5, 1.5))  # lagging behind
+    assert precompile.wanted()  # the cores idle now decide, not the minute before
+    monkeypatch.setattr(precompile, "idle_cores", lambda: 1.0)  # one core busy
+    assert not precompile.wanted()
+    # no processor counters: the load average decides
+    monkeypatch.setattr(precompile, "idle_cores", lambda: None)
     monkeypatch.setattr(precompile.os, "cpu_count", lambda: 2)
     monkeypatch.setattr(precompile.os, "getloadavg", lambda: (0.3, 0.5, 0.5))
     assert precompile.wanted()
-    monkeypatch.setattr(precompile.os, "getloadavg", lambda: (1.5, 0.5, 0.5))  # one core busy
+    monkeypatch.setattr(precompile.os, "getloadavg", lambda: (1.5, 0.5, 0.5))
     assert not precompile.wanted()
-    monkeypatch.setattr(precompile.os, "cpu_count", lambda: 1)
-    monkeypatch.setattr(precompile.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    # one usable core (an affinity mask or a container's limit): never
+    monkeypatch.setattr(precompile, "idle_cores", lambda: 8.0)
+    monkeypatch.setattr(precompile.os, "sched_getaffinity", lambda pid: {3}, raising=False)
     assert not precompile.wanted()
     monkeypatch.setenv("FLEXSIM_COMPILE_HELPER", "1")
     assert precompile.wanted()
+
+
+def test_idle_cores_from_the_processor_counters(monkeypatch):
+    """Two reads of /proc/stat 0.1 s apart: idle ticks over all ticks times the CPUs listed."""
+    from flexsim.mbs import precompile
+
+    real_counters = precompile._cpu_counters
+    reads = iter([(1000, 4000, 2), (1150, 4200, 2)])  # 150 of 200 ticks idle on 2 CPUs
+    monkeypatch.setattr(precompile, "_cpu_counters", lambda: next(reads))
+    assert precompile.idle_cores(window=0.0) == pytest.approx(1.5)
+
+    def unreadable():
+        raise OSError("no /proc here")
+
+    monkeypatch.setattr(precompile, "_cpu_counters", unreadable)
+    assert precompile.idle_cores(window=0.0) is None
+    if os.path.exists("/proc/stat"):  # Linux: the real counters give a share of the real CPUs
+        idle, total, cpus = real_counters()
+        assert 0 <= idle <= total and cpus >= 1
 
 
 _HELPER_SIGNATURES = """

@@ -82,3 +82,20 @@ def test_retract_and_hermite_match_the_numpy_reference():
     c1, u = hermite_state(c, u0, a0, u1, a1, D, 0.01, 1.0, s.layout)
     np.testing.assert_allclose(c1.R, c.retract(D, s.layout).R, atol=1e-12)
     np.testing.assert_allclose(u, u1, atol=1e-12)
+
+
+def test_inner_helpers_are_compiled_for_compiled_callers_only():
+    """A helper marked ``inner`` (no CPython entry point) refuses a call from Python with a
+    TypeError naming it, instead of jumping to a missing entry point; its compiled callers
+    and its ``py_func`` give the same cross product."""
+    from flexsim.mbs import kernels
+
+    a, b = np.array([0.3, -1.2, 2.0]), np.array([1.5, 0.25, -0.7])
+    with pytest.raises(TypeError, match=r"flexsim\.mbs\.kernels\._cross is compiled for calls from compiled"):
+        kernels._cross(a, b)
+    np.testing.assert_array_equal(kernels._cross.py_func(a, b), np.cross(a, b))
+    # retract calls expm3 (inner) from compiled code: a quarter turn about z
+    x, R, q = np.zeros((1, 3)), np.eye(3)[None].copy(), np.zeros(0)
+    delta = np.array([0.0, 0.0, 0.0, 0.0, 0.0, np.pi / 2])
+    _, Rn, _ = kernels.retract(x, R, q, delta, np.array([0]), np.array([0]), np.array([0]))
+    np.testing.assert_allclose(Rn[0] @ np.array([1.0, 0.0, 0.0]), [0.0, 1.0, 0.0], atol=1e-15)
