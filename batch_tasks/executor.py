@@ -34,6 +34,25 @@ log = logging.getLogger("batch_tasks")
 CONNECT_TIMEOUT = 30.0
 
 
+#: The environment variable that keeps Dask's statistical profiler on in a LocalCluster's workers.
+PROFILE_ENV = "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"
+
+
+def local_worker_config() -> dict:
+    """Dask settings of the workers of a LocalCluster started here.
+
+    Dask's worker samples the stack of its task thread 100 times a second for the
+    dashboard's profile page; on a simulation run (Python glue around compiled kernels)
+    that costs about 8 % of the task's CPU (`examples/engine`, radau-index1, 0.05 s: median
+    task 0.675 against 0.621 CPU-s, 2 workers, 8 tasks each way; docs/distributed.md). It is
+    off unless the user's environment sets ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED``; a
+    running cluster's workers keep their own settings.
+    """
+    if PROFILE_ENV in os.environ:
+        return {}
+    return {"distributed.worker.profile.enabled": False}
+
+
 def machine_name() -> str:
     """``host (CPU model)``: where a task ran."""
     return f"{socket.gethostname()} ({cpu_model()})"
@@ -269,8 +288,11 @@ class TaskPool:
 
                 # Every worker a process with one thread: the kernels are not thread-safe to share
                 # and one simulation per core is the unit of work. The dashboard takes a free port.
-                self._cluster = LocalCluster(n_workers=p.n_workers, threads_per_worker=1, processes=True,
-                                             dashboard_address=":0", silence_logs=logging.ERROR)
+                import dask
+
+                with dask.config.set(local_worker_config()):
+                    self._cluster = LocalCluster(n_workers=p.n_workers, threads_per_worker=1, processes=True,
+                                                 dashboard_address=":0", silence_logs=logging.ERROR)
                 client = Client(self._cluster)
         except (OSError, TimeoutError) as exc:
             self.close()
@@ -307,7 +329,8 @@ class TaskPool:
 
     # -- running -----------------------------------------------------------------------
     def map(self, func: Callable, items: Sequence, *, errors: tuple = (), label: str = "tasks",
-            on_result: Callable[[TaskOutcome], None] | None = None) -> list[TaskOutcome]:
+            on_result: Callable[[TaskOutcome], None] | None = None,
+            costs: Sequence[float] | None = None) -> list[TaskOutcome]:
         """``func(item)`` for every item; outcomes in the order of ``items``.
 
         Parameters
@@ -320,14 +343,23 @@ class TaskPool:
             Name of the bar.
         on_result
             Called in this process with each outcome as it arrives (e.g. to store it).
+        costs
+            Expected cost of each item (any unit, only the order counts): on a cluster the
+            costliest start first (Dask priorities), so that the batch does not end with one
+            worker on a long task the others could have shared out; in process the order of
+            ``items`` is kept. None: ``items``' order.
         """
         items = list(items)
         if not items:
             return []
+        if costs is not None:
+            costs = [float(c) for c in costs]
+            if len(costs) != len(items):
+                raise self.error(f"{label}: {len(costs)} costs for {len(items)} tasks")
         if self.parallel.in_process:
             return self._map_here(func, items, tuple(errors), label, on_result)
         with self:
-            return self._map_cluster(func, items, tuple(errors), label, on_result)
+            return self._map_cluster(func, items, tuple(errors), label, on_result, costs)
 
     def _map_here(self, func, items, errors, label, on_result):
         bar = _Bar(len(items), label, self.parallel.progress, 1)
@@ -343,14 +375,17 @@ class TaskPool:
             bar.close()
         return out
 
-    def _map_cluster(self, func, items, errors, label, on_result):
+    def _map_cluster(self, func, items, errors, label, on_result, costs=None):
         from distributed import as_completed
 
         client = self.client
         n = len(items)
-        futures = client.map(call_task, [func] * n, [errors] * n, list(range(n)), items, pure=False,
-                             retries=self.parallel.retries, key=[f"{label}-{i}-{os.urandom(4).hex()}" for i in range(n)])
-        index = {f.key: i for i, f in enumerate(futures)}
+        order = submission_order(costs, n)
+        # Dask runs the task of higher priority first; ties in the order submitted.
+        futures = [client.submit(call_task, func, errors, i, items[i], pure=False, priority=n - rank,
+                                 retries=self.parallel.retries, key=f"{label}-{i}-{os.urandom(4).hex()}")
+                   for rank, i in enumerate(order)]
+        index = {f.key: i for f, i in zip(futures, order)}
         results: list[TaskOutcome | None] = [None] * n
         bar = _Bar(n, label, self.parallel.progress, self.n_slots())
         try:
@@ -372,6 +407,19 @@ class TaskPool:
             bar.close()
             client.cancel([f for f in futures if not f.done()])
         return results  # type: ignore[return-value]
+
+
+def submission_order(costs: Sequence[float] | None, n: int) -> list[int]:
+    """Indices of ``n`` tasks in the order they should start: costliest first (a stable sort:
+    equal costs keep their order; an unknown cost, NaN, counts as 0); ``range(n)`` without costs.
+
+    Longest first is the classic rule for independent tasks on identical workers (its
+    batch takes at most 4/3 of the shortest possible): the short tasks fill in at the end
+    instead of one long task running alone."""
+    if costs is None:
+        return list(range(n))
+    key = [-c if c == c else 0.0 for c in costs]
+    return sorted(range(n), key=key.__getitem__)
 
 
 def _lost(exc: BaseException) -> bool:

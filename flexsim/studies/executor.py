@@ -31,7 +31,7 @@ from batch_tasks import Parallel, TaskOutcome, TaskPool
 from batch_tasks.errors import TaskError
 from flexsim.errors import FlexsimError
 
-from .runs import RunOutcome, RunSettings, model_hash, simulator_runner
+from .runs import RunOutcome, RunSettings, expected_steps, model_hash, simulator_runner
 
 log = logging.getLogger(__name__)
 
@@ -363,7 +363,8 @@ class StudyRuns:
         """``runner(model, settings)`` for each pair, as tasks; outcomes in the order of ``pairs``.
 
         A run the cache holds (``resume``) is reused; every new run is stored as it
-        arrives, so an interrupt loses only the runs under way. A task Dask could not
+        arrives, so an interrupt loses only the runs under way. On a cluster the runs of
+        most expected steps start first (:func:`~flexsim.studies.runs.expected_steps`). A task Dask could not
         finish (its workers kept dying) is a failed run with Dask's reason.
         """
         outcomes: list[RunOutcome | None] = [None] * len(pairs)
@@ -393,7 +394,10 @@ class StudyRuns:
                 self._store(paths[i], out)
 
         if tasks:
-            self.pool.map(_run_task, tasks, label=label, on_result=arrived)
+            # the long runs first (the tightest tolerances, the smallest steps), so that a batch does
+            # not end with one worker on its longest run
+            costs = [expected_steps(*pairs[i]) for i in todo]
+            self.pool.map(_run_task, tasks, label=label, on_result=arrived, costs=costs)
         return outcomes  # type: ignore[return-value]
 
 

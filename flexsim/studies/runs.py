@@ -175,6 +175,22 @@ def is_adaptive(integrator: str) -> bool:
     return bool(get_integrator(integrator).adaptive)
 
 
+def expected_steps(model, settings: RunSettings) -> float:
+    """A rough step count of a run, so that a batch starts its long runs first (only the order
+    counts): ``t_end / h`` for a fixed-step method, ``2 t_end tol^(-1/3)`` for an adaptive one
+    (the slider crank's 10 s at 1e-6 took 1972 gen-alpha steps: ~200 a second); NaN when the
+    model and the settings do not tell (the batch keeps its order)."""
+    try:
+        sim = model.simulation
+        t_end = float(sim.t_end if settings.t_end is None else settings.t_end)
+        if is_adaptive(settings.integrator or sim.integrator):
+            tol = float(sim.tolerance if settings.tolerance is None else settings.tolerance)
+            return 2.0 * t_end * tol ** (-1.0 / 3.0)
+        return t_end / float(sim.step if settings.step is None else settings.step)
+    except (AttributeError, TypeError, ValueError, ZeroDivisionError, KeyError, FlexsimError):
+        return math.nan
+
+
 def available_integrators() -> list[str]:
     """Names of the integrator registry, without ``auto`` (it runs one of the others: a
     sweep would run that method twice)."""

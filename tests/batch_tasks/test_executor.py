@@ -78,3 +78,29 @@ def test_occupancy_from_the_tasks_clocks():
     import math
 
     assert math.isnan(occupancy([lost], 2)["busy"])
+
+
+def test_the_costliest_tasks_are_submitted_first():
+    """Longest first, a stable order among equal costs, NaN as 0, no costs: as given."""
+    from batch_tasks.executor import submission_order
+
+    assert submission_order([3.0, 7.0, 1.0, 7.0, 5.0], 5) == [1, 3, 4, 0, 2]
+    assert submission_order([float("nan"), 2.0, -1.0], 3) == [1, 0, 2]
+    assert submission_order(None, 3) == [0, 1, 2]
+
+
+def test_costs_must_match_the_tasks():
+    with pytest.raises(TaskError, match="squares: 2 costs for 3 tasks"):
+        TaskPool(Parallel(progress=False)).map(square_or_fail, [1, 2, 3], costs=[1.0, 2.0], label="squares")
+    # in process the order of the items is kept whatever the costs
+    out = TaskPool(Parallel(progress=False)).map(square_or_fail, [1, 2, 4], costs=[1.0, 3.0, 2.0])
+    assert [o.index for o in out] == [0, 1, 2] and [o.value for o in out] == [1, 4, 16]
+
+
+def test_local_workers_run_without_the_stack_sampler(monkeypatch):
+    from batch_tasks.executor import PROFILE_ENV, local_worker_config
+
+    monkeypatch.delenv(PROFILE_ENV, raising=False)
+    assert local_worker_config() == {"distributed.worker.profile.enabled": False}
+    monkeypatch.setenv(PROFILE_ENV, "True")  # the user's own choice stays
+    assert local_worker_config() == {}

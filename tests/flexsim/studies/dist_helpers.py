@@ -44,3 +44,10 @@ class StopAfter:
 
 
 cloudpickle.register_pickle_by_value(__import__(__name__))
+
+
+def worker_profiler_enabled() -> bool:
+    """Dask's statistical profiler setting in the process that calls it (run on each worker)."""
+    import dask
+
+    return bool(dask.config.get("distributed.worker.profile.enabled"))

@@ -7,11 +7,12 @@ a few tolerances): short runs, so the cluster's start (a few seconds) dominates.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
 import study_models as sm
-from dist_helpers import KillOnce, StopAfter
+from dist_helpers import KillOnce, StopAfter, worker_profiler_enabled
 
 from flexsim.errors import FlexsimError
 from flexsim.studies.executor import FileRun, StudyRuns, cached_model, kernel_compiles, run_file
@@ -43,6 +44,16 @@ def test_local_cluster_equals_serial_and_survives_a_killed_worker(tmp_path):
         # the kernels were loaded (or compiled) once per worker by the warm-up: no task compiled
         compiles = runs.pool.client.run(kernel_compiles)
         assert len(compiles) == 2 and all(c["after"] == 0 for c in compiles.values()), compiles
+        # Dask's stack sampler is off on the LocalCluster's workers (about 8 % of a run's CPU)
+        assert set(runs.pool.client.run(worker_profiler_enabled).values()) == {False}
+        # the costliest tasks start first: on each worker its tasks ran in falling cost
+        costs = [3.0, 7.0, 1.0, 8.0, 5.0, 2.0, 6.0, 4.0]
+        outs = runs.pool.map(time.sleep, [0.05] * len(costs), costs=costs, label="order")
+        assert [o.index for o in outs] == list(range(len(costs)))
+        for worker in {o.worker for o in outs}:
+            mine = [costs[o.index] for o in sorted(outs, key=lambda o: o.started) if o.worker == worker]
+            assert mine == sorted(mine, reverse=True), (worker, mine)
+        assert min(outs, key=lambda o: o.started).index in (3, 1)  # 8 or 7 went first
         killed = stability_study(spec, runner=KillOnce(tmp_path / "killed", 1e-4), **KW, runs=runs)
         # two studies together (one pool of tasks) give what each gives alone
         both = runs.together([lambda r: precision_study(spec, **KW, runs=r),
@@ -122,3 +133,18 @@ def test_a_model_file_is_loaded_once_per_process_and_again_when_changed(tmp_path
     path.write_text(text.replace("t_end = 1.0", "t_end = 0.5") + "\n")
     assert cached_model(path) is not old
     assert cached_model(path).spec.text != old.spec.text
+
+
+def test_expected_steps_put_tight_tolerances_and_small_steps_first(tmp_path):
+    """The order a batch starts its runs in (longest first): steps of a fixed-step method are
+    t_end / h exactly; an adaptive method's grow as the tolerance tightens; unknown is NaN."""
+    from flexsim.studies.runs import expected_steps
+
+    spec = _spec(tmp_path)  # 1 s, tolerance 1e-6, step 1e-2, gen-alpha
+    assert expected_steps(spec, RunSettings(integrator="gen-alpha-fixed", step=1e-3)) == pytest.approx(1000.0)
+    assert expected_steps(spec, RunSettings(integrator="gen-alpha-fixed")) == pytest.approx(100.0)
+    assert expected_steps(spec, RunSettings(integrator="gen-alpha-fixed", t_end=0.5)) == pytest.approx(50.0)
+    loose, model, tight = (expected_steps(spec, RunSettings(integrator="radau-index1", tolerance=t))
+                           for t in (1e-3, None, 1e-9))
+    assert loose < model < tight
+    assert math.isnan(expected_steps(object(), RunSettings()))
