@@ -252,6 +252,9 @@ class TaskPool:
         self._depth = 0
         self._starting = threading.Lock()  # batches submitted from several threads start one cluster
         self._nesting = threading.Lock()
+        self._stopped = threading.Event()  # set by stop(): every batch under way ends
+        self._live: set = set()  # futures of the batches under way (all threads)
+        self._live_lock = threading.Lock()
 
     # -- cluster lifetime --------------------------------------------------------------
     def __enter__(self) -> "TaskPool":
@@ -305,8 +308,25 @@ class TaskPool:
             client.register_plugin(WarmUp(self.warm_up), name="batch-tasks-warm-up")
         return client
 
+    def stop(self) -> None:
+        """End every batch under way, from any thread (e.g. on Ctrl-C in the thread that waits
+        for several batches): their tasks not yet finished are cancelled and each ``map``
+        raises the pool's error saying so; outcomes already delivered (``on_result``) stay.
+        The pool takes batches again after :meth:`reopen` or :meth:`close`."""
+        self._stopped.set()
+        client = self._client
+        with self._live_lock:
+            live = list(self._live)
+        if client is not None and live:
+            client.cancel(live)
+
+    def reopen(self) -> None:
+        """Take batches again after :meth:`stop` (once the batches it stopped have ended)."""
+        self._stopped.clear()
+
     def close(self) -> None:
         """Shut the client and a LocalCluster down (a running cluster stays up)."""
+        self._stopped.clear()
         if self._client is not None:
             self._client.close()
             self._client = None
@@ -386,10 +406,16 @@ class TaskPool:
                                  retries=self.parallel.retries, key=f"{label}-{i}-{os.urandom(4).hex()}")
                    for rank, i in enumerate(order)]
         index = {f.key: i for f, i in zip(futures, order)}
+        with self._live_lock:
+            self._live.update(futures)
         results: list[TaskOutcome | None] = [None] * n
         bar = _Bar(n, label, self.parallel.progress, self.n_slots())
         try:
+            if self._stopped.is_set():  # stop() came before this batch's futures were known
+                client.cancel(futures)
             for fut in as_completed(futures):
+                if self._stopped.is_set():
+                    raise self.error(f"{label}: stopped, {sum(r is not None for r in results)} of {n} tasks done")
                 i = index[fut.key]
                 if fut.status == "finished":
                     o = fut.result()
@@ -405,6 +431,8 @@ class TaskPool:
                     on_result(o)
         finally:
             bar.close()
+            with self._live_lock:
+                self._live.difference_update(futures)
             client.cancel([f for f in futures if not f.done()])
         return results  # type: ignore[return-value]
 

@@ -293,7 +293,9 @@ class StudyRuns:
         and one study's own work between its batches, loading variants or judging runs,
         overlaps the others' runs), the cluster starts before any of them, and their
         batches go to the scheduler as they come. In process (``workers=1``) the studies
-        run one after the other. Results are those of running each study alone.
+        run one after the other. Results are those of running each study alone. An
+        interrupt (Ctrl-C) while they run stops every study's batch at once (its unfinished
+        tasks cancelled) and is raised; finished runs are in the cache for ``resume``.
 
         Parameters
         ----------
@@ -312,10 +314,20 @@ class StudyRuns:
             if self.parallel.in_process or len(studies) < 2:
                 return [study(self) for study in studies]
             self.pool.client  # noqa: B018 (one cluster, started before the threads)
-            from concurrent.futures import ThreadPoolExecutor
+            from concurrent.futures import ThreadPoolExecutor, wait
 
-            with ThreadPoolExecutor(max_workers=len(studies), thread_name_prefix="study") as threads:
+            threads = ThreadPoolExecutor(max_workers=len(studies), thread_name_prefix="study")
+            try:
                 futures = [threads.submit(study, self) for study in studies]
+                wait(futures)
+            except BaseException:
+                # Ctrl-C (or any error) here: the studies' batches end now, not after their runs;
+                # the runs already stored in the cache stay for --resume
+                self.pool.stop()
+                raise
+            finally:
+                threads.shutdown(wait=True, cancel_futures=True)
+                self.pool.reopen()
             return [f.result() for f in futures]
 
     # -- cache -------------------------------------------------------------------------

@@ -51,3 +51,16 @@ def worker_profiler_enabled() -> bool:
     import dask
 
     return bool(dask.config.get("distributed.worker.profile.enabled"))
+
+
+class Slow:
+    """The simulator after ``seconds`` of sleep (a long run without the CPU)."""
+
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+
+    def __call__(self, model, settings):
+        import time
+
+        time.sleep(self.seconds)
+        return simulator_runner(model, settings)

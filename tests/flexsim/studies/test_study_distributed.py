@@ -7,12 +7,13 @@ a few tolerances): short runs, so the cluster's start (a few seconds) dominates.
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import numpy as np
 import pytest
 import study_models as sm
-from dist_helpers import KillOnce, StopAfter, worker_profiler_enabled
+from dist_helpers import KillOnce, Slow, StopAfter, worker_profiler_enabled
 
 from flexsim.errors import FlexsimError
 from flexsim.studies.executor import FileRun, StudyRuns, cached_model, kernel_compiles, run_file
@@ -148,3 +149,37 @@ def test_expected_steps_put_tight_tolerances_and_small_steps_first(tmp_path):
                            for t in (1e-3, None, 1e-9))
     assert loose < model < tight
     assert math.isnan(expected_steps(object(), RunSettings()))
+
+
+def test_ctrl_c_while_studies_run_together_stops_them_and_keeps_finished_runs(tmp_path):
+    """Ctrl-C while two studies run together on a cluster ends both at once (their unfinished
+    tasks cancelled; without the interrupt the 10 one-second runs take >= 5 s on 2 workers), is
+    raised, leaves the finished runs in the cache, and the pool takes the next batch."""
+    import signal
+    import threading
+
+    spec = _spec(tmp_path)
+    slow = Slow(1.0)
+    cache = tmp_path / "cache"
+    studies = [lambda r, tols=tols: stability_study(spec, runner=slow, **dict(KW, tolerances=tols),
+                                                    use_reference=False, runs=r)
+               for tols in ((1e-3, 1e-4, 1e-5), (2e-3, 2e-4, 2e-5))]
+    with StudyRuns(workers=2, progress=False, cache_dir=cache) as runs:
+        runs.pool.client  # noqa: B018 (the cluster up before the clock starts)
+        timer = threading.Timer(2.2, os.kill, (os.getpid(), signal.SIGINT))
+        t0 = time.perf_counter()
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            runs.together(studies)
+        stopped_after = time.perf_counter() - t0
+        timer.join()
+        # the studies' threads have ended, and no run finishes after the stop
+        assert not [t.name for t in threading.enumerate() if t.name.startswith("study")]
+        at_stop = len(list(cache.glob("run-*.npz")))
+        time.sleep(1.5)
+        assert len(list(cache.glob("run-*.npz"))) == at_stop
+        again = runs.run(simulator_runner, spec, [RunSettings(integrator="gen-alpha", tolerance=1e-3)])
+    assert stopped_after < 4.0, stopped_after
+    stored = len(list(cache.glob("run-*.npz")))
+    assert 1 <= stored <= 9, stored  # 1 s runs, 2 workers, 2.2 s: two to four had finished
+    assert again[0].ok
