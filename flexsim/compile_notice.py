@@ -23,7 +23,7 @@ import threading
 log = logging.getLogger(__name__)
 
 #: The line shown when the kernels are compiled.
-MESSAGE = "compiling numerical kernels (first run after install only, ~20 s)..."
+MESSAGE = "compiling numerical kernels (first run after install only, 10-20 s)..."
 
 #: Modules whose compiled functions trigger the notice (prefixes of ``py_func.__module__``).
 PACKAGES = ("flexsim.",)

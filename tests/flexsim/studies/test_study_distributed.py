@@ -164,21 +164,28 @@ def test_ctrl_c_while_studies_run_together_stops_them_and_keeps_finished_runs(tm
     studies = [lambda r, tols=tols: stability_study(spec, runner=slow, **dict(KW, tolerances=tols),
                                                     use_reference=False, runs=r)
                for tols in ((1e-3, 1e-4, 1e-5), (2e-3, 2e-4, 2e-5))]
-    with StudyRuns(workers=2, progress=False, cache_dir=cache) as runs:
-        runs.pool.client  # noqa: B018 (the cluster up before the clock starts)
-        timer = threading.Timer(2.2, os.kill, (os.getpid(), signal.SIGINT))
-        t0 = time.perf_counter()
-        timer.start()
-        with pytest.raises(KeyboardInterrupt):
-            runs.together(studies)
-        stopped_after = time.perf_counter() - t0
-        timer.join()
-        # the studies' threads have ended, and no run finishes after the stop
-        assert not [t.name for t in threading.enumerate() if t.name.startswith("study")]
-        at_stop = len(list(cache.glob("run-*.npz")))
-        time.sleep(1.5)
-        assert len(list(cache.glob("run-*.npz"))) == at_stop
-        again = runs.run(simulator_runner, spec, [RunSettings(integrator="gen-alpha", tolerance=1e-3)])
+    try:  # Ctrl-C as in a terminal: a test runner's worker process may ignore SIGINT
+        before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    except ValueError:  # not the main thread: no signal handler can be set here
+        pytest.skip("needs the main thread to take SIGINT")
+    try:
+        with StudyRuns(workers=2, progress=False, cache_dir=cache) as runs:
+            runs.pool.client  # noqa: B018 (the cluster up before the clock starts)
+            timer = threading.Timer(2.2, os.kill, (os.getpid(), signal.SIGINT))
+            t0 = time.perf_counter()
+            timer.start()
+            with pytest.raises(KeyboardInterrupt):
+                runs.together(studies)
+            stopped_after = time.perf_counter() - t0
+            timer.join()
+            # the studies' threads have ended, and no run finishes after the stop
+            assert not [t.name for t in threading.enumerate() if t.name.startswith("study")]
+            at_stop = len(list(cache.glob("run-*.npz")))
+            time.sleep(1.5)
+            assert len(list(cache.glob("run-*.npz"))) == at_stop
+            again = runs.run(simulator_runner, spec, [RunSettings(integrator="gen-alpha", tolerance=1e-3)])
+    finally:
+        signal.signal(signal.SIGINT, before)
     assert stopped_after < 4.0, stopped_after
     stored = len(list(cache.glob("run-*.npz")))
     assert 1 <= stored <= 9, stored  # 1 s runs, 2 workers, 2.2 s: two to four had finished
