@@ -142,10 +142,31 @@ def idle_cores(window: float = IDLE_WINDOW) -> float | None:
     return cpus * (idle1 - idle0) / (total1 - total0)
 
 
+def cpu_quota(root: str = "/sys/fs/cgroup") -> float | None:
+    """Cores this process's control group may use (a container's ``--cpus``: cgroup v2
+    ``cpu.max``, v1 ``cpu.cfs_quota_us`` over ``cpu.cfs_period_us``); None without a limit or
+    where that cannot be read."""
+    try:
+        with open(os.path.join(root, "cpu.max"), encoding="ascii") as f:
+            quota, period = (f.read().split() + ["100000"])[:2]
+        return None if quota == "max" else int(quota) / int(period)
+    except (OSError, ValueError):
+        pass
+    try:
+        with open(os.path.join(root, "cpu", "cpu.cfs_quota_us"), encoding="ascii") as f:
+            quota = int(f.read())
+        with open(os.path.join(root, "cpu", "cpu.cfs_period_us"), encoding="ascii") as f:
+            period = int(f.read())
+    except (OSError, ValueError):
+        return None
+    return None if quota <= 0 or period <= 0 else quota / period
+
+
 def wanted() -> bool:
     """Whether to use a helper process: ``FLEXSIM_COMPILE_HELPER`` = ``1`` always, ``0``
-    never; unset (``auto``): when this process may use two cores and two are idle now
-    (:func:`idle_cores` >= 1.5 over 0.1 s; where that cannot be read, the 1-minute load average
+    never; unset (``auto``): when this process may use two cores (its affinity mask and its
+    container's CPU quota, :func:`cpu_quota`) and two are idle now (:func:`idle_cores` >= 1.5
+    over 0.1 s; where that cannot be read, the 1-minute load average
     below the cores minus one). On a busy machine the helper would only add its duplicated
     work, ~3.5 CPU-s of ~18, to the compile: the helpers both need are compiled twice. The
     load average alone is not enough: it lags by a minute, so right after ``pip install`` (or
@@ -156,10 +177,13 @@ def wanted() -> bool:
     if mode in ("0", "1"):
         return mode == "1"
     try:
-        usable = len(os.sched_getaffinity(0))
+        usable = float(len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):  # not on this platform
-        usable = os.cpu_count() or 1
-    if usable < 2:
+        usable = float(os.cpu_count() or 1)
+    quota = cpu_quota()  # a container limited to fewer cores than the machine shows
+    if quota is not None:
+        usable = min(usable, quota)
+    if usable < 2.0:
         return False
     idle = idle_cores()
     if idle is not None:

@@ -144,6 +144,7 @@ def test_the_helper_is_used_only_when_a_second_core_is_free(monkeypatch):
 
     monkeypatch.delenv("FLEXSIM_COMPILE_HELPER", raising=False)
     monkeypatch.setattr(precompile.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    monkeypatch.setattr(precompile, "cpu_quota", lambda: None)
     monkeypatch.setattr(precompile, "idle_cores", lambda: 1.9)
     monkeypatch.setattr(precompile.os, "getloadavg", lambda: (1.8, 1.5, 1.5))  # lagging behind
     assert precompile.wanted()  # the cores idle now decide, not the minute before
@@ -156,12 +157,37 @@ def test_the_helper_is_used_only_when_a_second_core_is_free(monkeypatch):
     assert precompile.wanted()
     monkeypatch.setattr(precompile.os, "getloadavg", lambda: (1.5, 0.5, 0.5))
     assert not precompile.wanted()
-    # one usable core (an affinity mask or a container's limit): never
+    # a container limited to 1.5 cores on an idle 8-core host: never
     monkeypatch.setattr(precompile, "idle_cores", lambda: 8.0)
+    monkeypatch.setattr(precompile.os, "sched_getaffinity", lambda pid: set(range(8)), raising=False)
+    monkeypatch.setattr(precompile, "cpu_quota", lambda: 1.5)
+    assert not precompile.wanted()
+    monkeypatch.setattr(precompile, "cpu_quota", lambda: 4.0)
+    assert precompile.wanted()
+    # one usable core (an affinity mask): never
     monkeypatch.setattr(precompile.os, "sched_getaffinity", lambda pid: {3}, raising=False)
     assert not precompile.wanted()
     monkeypatch.setenv("FLEXSIM_COMPILE_HELPER", "1")
     assert precompile.wanted()
+
+
+def test_cpu_quota_of_cgroup_v2_and_v1(tmp_path):
+    from flexsim.mbs import precompile
+
+    v2 = tmp_path / "v2"
+    v2.mkdir()
+    (v2 / "cpu.max").write_text("150000 100000\n")
+    assert precompile.cpu_quota(str(v2)) == pytest.approx(1.5)
+    (v2 / "cpu.max").write_text("max 100000\n")
+    assert precompile.cpu_quota(str(v2)) is None
+    v1 = tmp_path / "v1"
+    (v1 / "cpu").mkdir(parents=True)
+    (v1 / "cpu" / "cpu.cfs_quota_us").write_text("200000\n")
+    (v1 / "cpu" / "cpu.cfs_period_us").write_text("100000\n")
+    assert precompile.cpu_quota(str(v1)) == pytest.approx(2.0)
+    (v1 / "cpu" / "cpu.cfs_quota_us").write_text("-1\n")
+    assert precompile.cpu_quota(str(v1)) is None
+    assert precompile.cpu_quota(str(tmp_path / "none")) is None
 
 
 def test_idle_cores_from_the_processor_counters(monkeypatch):
