@@ -152,9 +152,9 @@ def test_expected_steps_put_tight_tolerances_and_small_steps_first(tmp_path):
 
 
 def test_ctrl_c_while_studies_run_together_stops_them_and_keeps_finished_runs(tmp_path):
-    """Ctrl-C while two studies run together on a cluster ends both at once (their unfinished
-    tasks cancelled; without the interrupt the 10 one-second runs take >= 5 s on 2 workers), is
-    raised, leaves the finished runs in the cache, and the pool takes the next batch."""
+    """Ctrl-C while two studies run together on a cluster (sent when the first run is stored)
+    ends both at once (their unfinished tasks cancelled, their threads joined), is raised,
+    leaves the finished runs in the cache, and the pool takes the next batch."""
     import signal
     import threading
 
@@ -169,15 +169,23 @@ def test_ctrl_c_while_studies_run_together_stops_them_and_keeps_finished_runs(tm
     except ValueError:  # not the main thread: no signal handler can be set here
         pytest.skip("needs the main thread to take SIGINT")
     try:
+        sent = []
+
+        def ctrl_c_after_the_first_stored_run():
+            deadline = time.perf_counter() + 120.0
+            while not list(cache.glob("run-*.npz")) and time.perf_counter() < deadline:
+                time.sleep(0.02)
+            sent.append(time.perf_counter())
+            os.kill(os.getpid(), signal.SIGINT)
+
         with StudyRuns(workers=2, progress=False, cache_dir=cache) as runs:
-            runs.pool.client  # noqa: B018 (the cluster up before the clock starts)
-            timer = threading.Timer(2.2, os.kill, (os.getpid(), signal.SIGINT))
-            t0 = time.perf_counter()
-            timer.start()
+            runs.pool.client  # noqa: B018 (the cluster up before the studies start)
+            watcher = threading.Thread(target=ctrl_c_after_the_first_stored_run, daemon=True)
+            watcher.start()
             with pytest.raises(KeyboardInterrupt):
                 runs.together(studies)
-            stopped_after = time.perf_counter() - t0
-            timer.join()
+            stopped_after = time.perf_counter() - sent[0]
+            watcher.join()
             # the studies' threads have ended, and no run finishes after the stop
             assert not [t.name for t in threading.enumerate() if t.name.startswith("study")]
             at_stop = len(list(cache.glob("run-*.npz")))
@@ -186,7 +194,8 @@ def test_ctrl_c_while_studies_run_together_stops_them_and_keeps_finished_runs(tm
             again = runs.run(simulator_runner, spec, [RunSettings(integrator="gen-alpha", tolerance=1e-3)])
     finally:
         signal.signal(signal.SIGINT, before)
-    assert stopped_after < 4.0, stopped_after
+    # at the first stored run >= 8 of the 10 one-second runs were still to go (>= 4 s on 2 workers)
+    assert stopped_after < 2.0, stopped_after
     stored = len(list(cache.glob("run-*.npz")))
-    assert 1 <= stored <= 9, stored  # 1 s runs, 2 workers, 2.2 s: two to four had finished
+    assert 1 <= stored <= 9, stored
     assert again[0].ok
