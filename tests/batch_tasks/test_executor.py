@@ -104,3 +104,55 @@ def test_local_workers_run_without_the_stack_sampler(monkeypatch):
     assert local_worker_config() == {"distributed.worker.profile.enabled": False}
     monkeypatch.setenv(PROFILE_ENV, "True")  # the user's own choice stays
     assert local_worker_config() == {}
+
+
+class _FakeFuture:
+    def __init__(self, value):
+        self.key, self.status, self._value = None, "finished", value
+
+    def result(self):
+        return self._value
+
+    def done(self):
+        return True
+
+
+class _FakeClient:
+    """Records what a batch submits; every task has already run (in the order submitted)."""
+
+    def __init__(self):
+        self.submitted = []  # (index of the item, priority)
+
+    def submit(self, func, *args, key, priority, pure, retries):
+        self.submitted.append((args[2], priority))
+        fut = _FakeFuture(func(*args))
+        fut.key = key
+        return fut
+
+    def nthreads(self):
+        return {"w1": 1, "w2": 1}
+
+    def cancel(self, futures):
+        pass
+
+    def close(self):
+        pass
+
+
+def test_a_cluster_batch_is_submitted_costliest_first_with_falling_priorities(monkeypatch):
+    """What reaches Dask: the items in falling cost, each with a higher priority than the next
+    (Dask starts the task of higher priority first); outcomes still in the items' order."""
+    import distributed
+
+    monkeypatch.setattr(distributed, "as_completed", lambda futures: iter(list(futures)[::-1]))
+    pool = TaskPool(Parallel(workers=2, progress=False))
+    pool._client = client = _FakeClient()
+    with pool:  # one "cluster" for both batches
+        out = pool.map(square_or_fail, [1, 2, 4, 6], costs=[3.0, 7.0, 1.0, 8.0], label="sq")
+        assert [i for i, _ in client.submitted] == [3, 1, 0, 2]
+        priorities = [p for _, p in client.submitted]
+        assert priorities == sorted(priorities, reverse=True) and len(set(priorities)) == 4
+        assert [o.index for o in out] == [0, 1, 2, 3] and [o.value for o in out] == [1, 4, 16, 36]
+        client.submitted.clear()
+        pool.map(square_or_fail, [1, 2, 4], label="sq")  # no costs: the items' order
+        assert [i for i, _ in client.submitted] == [0, 1, 2]

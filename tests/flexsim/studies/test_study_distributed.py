@@ -47,14 +47,6 @@ def test_local_cluster_equals_serial_and_survives_a_killed_worker(tmp_path):
         assert len(compiles) == 2 and all(c["after"] == 0 for c in compiles.values()), compiles
         # Dask's stack sampler is off on the LocalCluster's workers (about 8 % of a run's CPU)
         assert set(runs.pool.client.run(worker_profiler_enabled).values()) == {False}
-        # the costliest tasks start first: on each worker its tasks ran in falling cost
-        costs = [3.0, 7.0, 1.0, 8.0, 5.0, 2.0, 6.0, 4.0]
-        outs = runs.pool.map(time.sleep, [0.05] * len(costs), costs=costs, label="order")
-        assert [o.index for o in outs] == list(range(len(costs)))
-        for worker in {o.worker for o in outs}:
-            mine = [costs[o.index] for o in sorted(outs, key=lambda o: o.started) if o.worker == worker]
-            assert mine == sorted(mine, reverse=True), (worker, mine)
-        assert min(outs, key=lambda o: o.started).index in (3, 1)  # 8 or 7 went first
         killed = stability_study(spec, runner=KillOnce(tmp_path / "killed", 1e-4), **KW, runs=runs)
         # two studies together (one pool of tasks) give what each gives alone
         both = runs.together([lambda r: precision_study(spec, **KW, runs=r),
