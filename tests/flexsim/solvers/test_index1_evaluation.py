@@ -141,7 +141,6 @@ def test_fixed_point_with_one_factorization_solves_the_friction_equations():
     u = u + 0.5  # slipping, with velocity-dependent terms; off the velocity constraint is fine
     phi, B, phit, rhs = s.constraints(0.2, c, u)
     ud, lam, passes = accelerations_fixed_point(s, 0.2, c, u, B, rhs, np.zeros(len(phi)))
-    assert 1 < passes < 30  # friction reads the multipliers: more than one pass, and converged
     # The passes are a contraction, and the stop is the first pass whose change is within
     # LAMBDA_RTOL of the multipliers (the same passes, replayed with a fixed count from the
     # same start, give the sequence of iterates).
@@ -151,6 +150,9 @@ def test_fixed_point_with_one_factorization_solves_the_friction_equations():
         accelerations_fixed_point(s, 0.2, c, u, B, rhs, np.zeros(len(phi)), k)[1]
         for k in range(1, passes + 1)]
     assert np.array_equal(iterates[-1], lam)
+    # the friction reads the multipliers: the first pass, which had no normal force yet (lam = 0),
+    # is off the converged multipliers by about mu = 0.3 of their size (measured 0.30)
+    assert np.abs(lam - iterates[1]).max() > 0.1 * np.abs(lam).max()
     changes = [np.abs(b - a).max() for a, b in zip(iterates, iterates[1:])]
     size = np.abs(lam).max()
     # (below 1e-14 of the multipliers a change is round-off, with no rate to check)

@@ -153,9 +153,15 @@ def test_ctrl_c_while_studies_run_together_stops_them_and_keeps_finished_runs(tm
     spec = _spec(tmp_path)
     slow = Slow(1.0)
     cache = tmp_path / "cache"
-    studies = [lambda r, tols=tols: stability_study(spec, runner=slow, **dict(KW, tolerances=tols),
-                                                    use_reference=False, runs=r)
-               for tols in ((1e-3, 1e-4, 1e-5), (2e-3, 2e-4, 2e-5))]
+    # two studies of five runs each, no run in both (their own tolerances and steps)
+    grids = (((1e-3, 1e-4, 1e-5), (2e-2, 1e-2)), ((2e-3, 2e-4, 2e-5), (4e-2, 5e-3)))
+
+    def studies_of(runner):
+        return [lambda r, tols=tols, steps=steps: stability_study(
+            spec, runner=runner, **dict(KW, tolerances=tols, steps=steps), use_reference=False, runs=r)
+            for tols, steps in grids]
+
+    studies = studies_of(slow)
     try:  # Ctrl-C as in a terminal: a test runner's worker process may ignore SIGINT
         before = signal.signal(signal.SIGINT, signal.default_int_handler)
     except ValueError:  # not the main thread: no signal handler can be set here
@@ -188,6 +194,11 @@ def test_ctrl_c_while_studies_run_together_stops_them_and_keeps_finished_runs(tm
         signal.signal(signal.SIGINT, before)
     # at the first stored run >= 8 of the 10 one-second runs were still to go (>= 4 s on 2 workers)
     assert stopped_after < 2.0, stopped_after
-    stored = len(list(cache.glob("run-*.npz")))
-    assert 1 <= stored <= 9, stored
     assert again[0].ok
+    # what was stored is whole and reused: resumed in process, the two studies run only the rest
+    stored = at_stop  # the studies' runs (the cache holds the next batch's run too)
+    resumed = StudyRuns(cache_dir=cache, resume=True)
+    # the same runner (the cache key names its class), without the sleep
+    resumed.together(studies_of(Slow(0.0)))
+    assert resumed.summary() == f"{10 - stored} ran (0 failed), {stored} reused"
+    assert stored < 10  # the stop came while runs were still to go
