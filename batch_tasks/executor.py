@@ -24,7 +24,7 @@ import time
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
-from flexsim.machine import cpu_model  # the one home of the machine description (stdlib only)
+from flexsim.machine import cpu_model, usable_cores  # the one home of the machine description (stdlib only)
 
 from .errors import TaskError
 
@@ -66,8 +66,9 @@ class Parallel:
     ----------
     workers
         1: one after the other in this process (no Dask); N > 1: a ``LocalCluster`` of N
-        single-threaded worker processes; None: as many as the machine has cores
-        (``os.cpu_count()``). Ignored with ``scheduler``.
+        single-threaded worker processes; None: one per core this process may use
+        (:func:`flexsim.machine.usable_cores`: its affinity mask and its container's CPU quota,
+        not the host's core count). Ignored with ``scheduler``.
     scheduler
         Address of a running Dask scheduler (``tcp://10.0.0.5:8786``).
     retries
@@ -92,8 +93,8 @@ class Parallel:
 
     @property
     def n_workers(self) -> int:
-        """Workers of a LocalCluster (``os.cpu_count()`` for None)."""
-        return self.workers if self.workers is not None else (os.cpu_count() or 1)
+        """Workers of a LocalCluster (:func:`~flexsim.machine.usable_cores` for None)."""
+        return self.workers if self.workers is not None else usable_cores()
 
     @property
     def in_process(self) -> bool:

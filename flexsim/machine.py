@@ -1,15 +1,23 @@
-"""One line naming the machine a figure or a run came from (CPU model, cores, OS, Python).
+"""The machine a figure or a run came from, and the cores a process may use.
 
 The one home of the machine description: standard library only, so that a results file,
-a study and the batch runner (``batch_tasks`` imports :func:`cpu_model` from here) name the
-machine without loading the distributed package.
+a study and the batch runner (``batch_tasks`` imports from here) name the machine without
+loading the distributed package. :func:`usable_cores` is what this process may run on (its
+affinity mask and its container's CPU quota, not the host's core count), :func:`idle_cores`
+how many of those are idle now: the default number of local workers and the first run's
+compile helper (``flexsim.mbs.precompile``) go by them.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import platform
+import time
 from pathlib import Path
+
+#: How long :func:`idle_cores` watches the processor counters [s].
+IDLE_WINDOW = 0.1
 
 
 def cpu_model() -> str:
@@ -23,9 +31,86 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def cpu_quota(root: str = "/sys/fs/cgroup") -> float | None:
+    """Cores this process's control group may use (a container's ``--cpus``: cgroup v2
+    ``cpu.max``, v1 ``cpu.cfs_quota_us`` over ``cpu.cfs_period_us``); None without a limit or
+    where that cannot be read."""
+    try:
+        with open(os.path.join(root, "cpu.max"), encoding="ascii") as f:
+            quota, period = (f.read().split() + ["100000"])[:2]
+        return None if quota == "max" else int(quota) / int(period)
+    except (OSError, ValueError):
+        pass
+    try:
+        with open(os.path.join(root, "cpu", "cpu.cfs_quota_us"), encoding="ascii") as f:
+            quota = int(f.read())
+        with open(os.path.join(root, "cpu", "cpu.cfs_period_us"), encoding="ascii") as f:
+            period = int(f.read())
+    except (OSError, ValueError):
+        return None
+    return None if quota <= 0 or period <= 0 else quota / period
+
+
+def _affinity() -> set[int] | None:
+    """The CPUs this process may run on (None where the platform does not tell)."""
+    try:
+        return set(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return None
+
+
+def usable_cores() -> int:
+    """Whole cores this process may use: the CPUs of its affinity mask (else
+    ``os.cpu_count()``), fewer if its container's CPU quota (:func:`cpu_quota`) is lower; at
+    least 1. A container limited to 2 CPUs on a 64-core host has 2."""
+    cpus = _affinity()
+    n = float(len(cpus)) if cpus else float(os.cpu_count() or 1)
+    quota = cpu_quota()
+    if quota is not None:
+        n = min(n, quota)
+    return max(1, math.floor(n + 1e-9))
+
+
+def _cpu_counters(cpus: set[int] | None = None) -> tuple[int, int, int]:
+    """``(idle, total, n)`` clock ticks since boot of the CPUs ``cpus`` (None: all) from Linux's
+    ``/proc/stat`` per-CPU lines, and how many of them were counted; idle includes iowait,
+    total leaves out guest time (user time already holds it)."""
+    with open("/proc/stat", encoding="ascii") as f:
+        lines = f.read().splitlines()
+    idle = total = n = 0
+    for line in lines[1:]:
+        fields = line.split()
+        if not fields or not fields[0].startswith("cpu"):
+            break
+        if cpus is not None and int(fields[0][3:]) not in cpus:
+            continue
+        ticks = [int(v) for v in fields[1:9]]
+        idle += ticks[3] + ticks[4]
+        total += sum(ticks)
+        n += 1
+    if n == 0:
+        raise ValueError("no per-CPU lines in /proc/stat")
+    return idle, total, n
+
+
+def idle_cores(window: float = IDLE_WINDOW) -> float | None:
+    """How many of the CPUs this process may run on (its affinity mask) were idle over the
+    next ``window`` seconds (Linux: ``/proc/stat``); None where that cannot be read."""
+    cpus = _affinity()
+    try:
+        idle0, total0, n = _cpu_counters(cpus)
+        time.sleep(window)
+        idle1, total1, _ = _cpu_counters(cpus)
+    except (OSError, ValueError, IndexError):
+        return None
+    if total1 <= total0:
+        return None
+    return n * (idle1 - idle0) / (total1 - total0)
+
+
 def machine_info() -> str:
-    """``"<CPU model>, <n> cores, <OS> <arch>, Python <version>"`` (cores available to
-    this process)."""
-    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    """``"<CPU model>, <n> cores, <OS> <arch>, Python <version>"`` (the cores this process
+    may use, :func:`usable_cores`)."""
+    n = usable_cores()
     return (f"{cpu_model()}, {n} cores, {platform.system()} {platform.machine()}, "
             f"Python {platform.python_version()}")

@@ -41,6 +41,8 @@ import sys
 
 import numpy as np
 
+from flexsim.machine import idle_cores, usable_cores
+
 log = logging.getLogger(__name__)
 
 
@@ -109,81 +111,21 @@ def child_env(**extra: str) -> dict[str, str]:
     return env
 
 
-#: How long :func:`idle_cores` watches the processor counters [s].
-IDLE_WINDOW = 0.1
-
-
-def _cpu_counters() -> tuple[int, int, int]:
-    """``(idle, total, cpus)`` of Linux's ``/proc/stat`` (clock ticks since boot; idle includes
-    iowait; total leaves out guest time, which user time already holds)."""
-    with open("/proc/stat", encoding="ascii") as f:
-        lines = f.read().splitlines()
-    fields = lines[0].split()
-    if fields[0] != "cpu" or len(fields) < 5:
-        raise ValueError(f"unexpected first line of /proc/stat: {lines[0]!r}")
-    ticks = [int(v) for v in fields[1:9]]
-    cpus = sum(1 for line in lines[1:] if line.startswith("cpu"))
-    return ticks[3] + ticks[4], sum(ticks), max(cpus, 1)
-
-
-def idle_cores(window: float = IDLE_WINDOW) -> float | None:
-    """How many of the machine's cores were idle over the next ``window`` seconds (Linux:
-    ``/proc/stat``); None where that cannot be read."""
-    import time
-
-    try:
-        idle0, total0, cpus = _cpu_counters()
-        time.sleep(window)
-        idle1, total1, _ = _cpu_counters()
-    except (OSError, ValueError, IndexError):
-        return None
-    if total1 <= total0:
-        return None
-    return cpus * (idle1 - idle0) / (total1 - total0)
-
-
-def cpu_quota(root: str = "/sys/fs/cgroup") -> float | None:
-    """Cores this process's control group may use (a container's ``--cpus``: cgroup v2
-    ``cpu.max``, v1 ``cpu.cfs_quota_us`` over ``cpu.cfs_period_us``); None without a limit or
-    where that cannot be read."""
-    try:
-        with open(os.path.join(root, "cpu.max"), encoding="ascii") as f:
-            quota, period = (f.read().split() + ["100000"])[:2]
-        return None if quota == "max" else int(quota) / int(period)
-    except (OSError, ValueError):
-        pass
-    try:
-        with open(os.path.join(root, "cpu", "cpu.cfs_quota_us"), encoding="ascii") as f:
-            quota = int(f.read())
-        with open(os.path.join(root, "cpu", "cpu.cfs_period_us"), encoding="ascii") as f:
-            period = int(f.read())
-    except (OSError, ValueError):
-        return None
-    return None if quota <= 0 or period <= 0 else quota / period
-
-
 def wanted() -> bool:
     """Whether to use a helper process: ``FLEXSIM_COMPILE_HELPER`` = ``1`` always, ``0``
     never; unset (``auto``): when this process may use two cores (its affinity mask and its
-    container's CPU quota, :func:`cpu_quota`) and two are idle now (:func:`idle_cores` >= 1.5
-    over 0.1 s; where that cannot be read, the 1-minute load average
-    below the cores minus one). On a busy machine the helper would only add its duplicated
-    work, ~3.5 CPU-s of ~18, to the compile: the helpers both need are compiled twice. The
-    load average alone is not enough: it lags by a minute, so right after ``pip install`` (or
-    another first run) it calls an idle machine busy. On an idle 2-core machine the helper
-    takes the slider crank's compile from ~17.8 CPU-s in one process to ~9.3 in the run beside
-    ~11.9 in the helper (docs/benchmarks-simulator.md)."""
+    container's CPU quota: :func:`flexsim.machine.usable_cores`) and two of them are idle now
+    (:func:`flexsim.machine.idle_cores` >= 1.5 over 0.1 s; where that cannot be read, the
+    1-minute load average below the usable cores minus one). On a busy machine the helper
+    would only add the work both processes do to the compile. The load average alone is not
+    enough: it lags by a minute, so right after ``pip install`` (or another first run) it
+    calls an idle machine busy. On an idle 2-core machine the helper takes the slider crank's
+    first run from ~21 to ~12 s wall (docs/benchmarks-simulator.md)."""
     mode = os.environ.get("FLEXSIM_COMPILE_HELPER", "auto").strip().lower()
     if mode in ("0", "1"):
         return mode == "1"
-    try:
-        usable = float(len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):  # not on this platform
-        usable = float(os.cpu_count() or 1)
-    quota = cpu_quota()  # a container limited to fewer cores than the machine shows
-    if quota is not None:
-        usable = min(usable, quota)
-    if usable < 2.0:
+    usable = usable_cores()
+    if usable < 2:
         return False
     idle = idle_cores()
     if idle is not None:
@@ -192,7 +134,7 @@ def wanted() -> bool:
         load = os.getloadavg()[0]
     except (OSError, AttributeError):  # no load average on this platform: assume idle
         load = 0.0
-    return load < (os.cpu_count() or 1) - 1
+    return load < usable - 1
 
 
 def rows_cached() -> bool:

@@ -32,9 +32,9 @@ def test_an_error_not_listed_ends_the_batch_as_without_the_layer():
 def test_in_process_needs_no_client():
     pool = TaskPool(Parallel(workers=1))
     assert pool.client is None and pool.n_slots() == 1 and Parallel().in_process
-    import os
+    from flexsim.machine import usable_cores
 
-    assert Parallel(workers=None).n_workers == (os.cpu_count() or 1)
+    assert Parallel(workers=None).n_workers == usable_cores()
     assert not Parallel(workers=2).in_process and not Parallel(scheduler="tcp://h:8786").in_process
 
 

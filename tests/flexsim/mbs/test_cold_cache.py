@@ -143,70 +143,24 @@ def test_the_helper_is_used_only_when_a_second_core_is_free(monkeypatch):
     from flexsim.mbs import precompile
 
     monkeypatch.delenv("FLEXSIM_COMPILE_HELPER", raising=False)
-    monkeypatch.setattr(precompile.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
-    monkeypatch.setattr(precompile, "cpu_quota", lambda: None)
+    monkeypatch.setattr(precompile, "usable_cores", lambda: 2)
     monkeypatch.setattr(precompile, "idle_cores", lambda: 1.9)
     monkeypatch.setattr(precompile.os, "getloadavg", lambda: (1.8, 1.5, 1.5))  # lagging behind
     assert precompile.wanted()  # the cores idle now decide, not the minute before
     monkeypatch.setattr(precompile, "idle_cores", lambda: 1.0)  # one core busy
     assert not precompile.wanted()
-    # no processor counters: the load average decides
+    # no processor counters: the load average decides, against the usable cores
     monkeypatch.setattr(precompile, "idle_cores", lambda: None)
-    monkeypatch.setattr(precompile.os, "cpu_count", lambda: 2)
     monkeypatch.setattr(precompile.os, "getloadavg", lambda: (0.3, 0.5, 0.5))
     assert precompile.wanted()
     monkeypatch.setattr(precompile.os, "getloadavg", lambda: (1.5, 0.5, 0.5))
     assert not precompile.wanted()
-    # a container limited to 1.5 cores on an idle 8-core host: never
+    # one usable core (an affinity mask, a container's quota) on an idle host: never
     monkeypatch.setattr(precompile, "idle_cores", lambda: 8.0)
-    monkeypatch.setattr(precompile.os, "sched_getaffinity", lambda pid: set(range(8)), raising=False)
-    monkeypatch.setattr(precompile, "cpu_quota", lambda: 1.5)
-    assert not precompile.wanted()
-    monkeypatch.setattr(precompile, "cpu_quota", lambda: 4.0)
-    assert precompile.wanted()
-    # one usable core (an affinity mask): never
-    monkeypatch.setattr(precompile.os, "sched_getaffinity", lambda pid: {3}, raising=False)
+    monkeypatch.setattr(precompile, "usable_cores", lambda: 1)
     assert not precompile.wanted()
     monkeypatch.setenv("FLEXSIM_COMPILE_HELPER", "1")
     assert precompile.wanted()
-
-
-def test_cpu_quota_of_cgroup_v2_and_v1(tmp_path):
-    from flexsim.mbs import precompile
-
-    v2 = tmp_path / "v2"
-    v2.mkdir()
-    (v2 / "cpu.max").write_text("150000 100000\n")
-    assert precompile.cpu_quota(str(v2)) == pytest.approx(1.5)
-    (v2 / "cpu.max").write_text("max 100000\n")
-    assert precompile.cpu_quota(str(v2)) is None
-    v1 = tmp_path / "v1"
-    (v1 / "cpu").mkdir(parents=True)
-    (v1 / "cpu" / "cpu.cfs_quota_us").write_text("200000\n")
-    (v1 / "cpu" / "cpu.cfs_period_us").write_text("100000\n")
-    assert precompile.cpu_quota(str(v1)) == pytest.approx(2.0)
-    (v1 / "cpu" / "cpu.cfs_quota_us").write_text("-1\n")
-    assert precompile.cpu_quota(str(v1)) is None
-    assert precompile.cpu_quota(str(tmp_path / "none")) is None
-
-
-def test_idle_cores_from_the_processor_counters(monkeypatch):
-    """Two reads of /proc/stat 0.1 s apart: idle ticks over all ticks times the CPUs listed."""
-    from flexsim.mbs import precompile
-
-    real_counters = precompile._cpu_counters
-    reads = iter([(1000, 4000, 2), (1150, 4200, 2)])  # 150 of 200 ticks idle on 2 CPUs
-    monkeypatch.setattr(precompile, "_cpu_counters", lambda: next(reads))
-    assert precompile.idle_cores(window=0.0) == pytest.approx(1.5)
-
-    def unreadable():
-        raise OSError("no /proc here")
-
-    monkeypatch.setattr(precompile, "_cpu_counters", unreadable)
-    assert precompile.idle_cores(window=0.0) is None
-    if os.path.exists("/proc/stat"):  # Linux: the real counters give a share of the real CPUs
-        idle, total, cpus = real_counters()
-        assert 0 <= idle <= total and cpus >= 1
 
 
 _HELPER_SIGNATURES = """
