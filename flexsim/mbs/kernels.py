@@ -36,8 +36,9 @@ def inner(func):
     """``njit(cache=True)`` for a helper that only other compiled kernels call.
 
     numba gives every compiled function a CPython entry point and a C-callable wrapper, which a
-    helper inlined into its callers never uses; leaving both out takes about 9 % off the
-    first run's compile (slider crank, 16.3 against 14.9 CPU-s, docs/benchmarks-simulator.md).
+    helper inlined into its callers never uses; leaving both out takes about 12 % off the
+    first run's compile (slider crank's ``System.warm_up``, median 16.9 against 14.9 CPU-s,
+    docs/benchmarks-simulator.md).
     The machine code of the helper and of its callers is the same. Calling such a helper from
     Python raises ``TypeError`` (its ``py_func`` is the plain Python function).
     """

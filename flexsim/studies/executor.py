@@ -406,9 +406,9 @@ class StudyRuns:
                 self._store(paths[i], out)
 
         if tasks:
-            # the long runs first (the tightest tolerances, the smallest steps), so that a batch does
-            # not end with one worker on its longest run
-            costs = [expected_steps(*pairs[i]) for i in todo]
+            # on a cluster the long runs first (the tightest tolerances, the smallest steps), so that
+            # a batch does not end with one worker on its longest run
+            costs = None if self.parallel.in_process else [expected_steps(*pairs[i]) for i in todo]
             self.pool.map(_run_task, tasks, label=label, on_result=arrived, costs=costs)
         return outcomes  # type: ignore[return-value]
 
