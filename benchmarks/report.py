@@ -17,8 +17,11 @@ reduce`` SID with its surface mesh, piston) run for ``--t-end`` seconds (default
   rusage), each for the report, for a page with plotly.js alone and for an empty page, so the
   start-up and plotly.js's own cost can be told apart;
 - the machine and its load average (the numbers scale with a busy machine);
-- where the report's time goes: the page's timeline (``data-marks``: response end, plotly.js
-  parsed, content parsed, first paint, first screen drawn, the 3D view's set-up and drawing).
+- where the report's time goes: the page's timeline in real time (``data-marks``: response
+  end, plotly.js parsed, content parsed, first paint, first screen drawn, the 3D view's set-up
+  and drawing);
+- the 3D view's cost per frame: frames drawn as the playback draws them and at rest
+  (``flexsimScene.drawFrame``), median milliseconds.
 
 With ``--screenshot PATH`` it also writes the screenshot of docs/report.md and the README.
 """
@@ -72,19 +75,42 @@ def measure_loads(html: Path, loads: int, fragment: str = "") -> dict[str, float
         for item in filter(None, res.attributes.get("marks", "").split(";")):
             name, _, ms = item.rpartition("=")
             marks.setdefault(name, []).append(float(ms))
-    real_first, real_drawn, real_ready, start = [], [], [], []
+    real_first, real_drawn, real_ready, start, real_marks = [], [], [], [], {}
     for _ in range(loads):  # as a user opens it: real time (the loads above: virtual time)
         rt = load_page_real_time(html, fragment=fragment)
         real_first.append(float(rt.attributes.get("first-ms", "nan")) / 1e3)
         real_drawn.append(float(rt.attributes.get("load-ms", "nan")) / 1e3)
         real_ready.append(rt.ready_s)
         start.append(rt.start_s)
+        for item in filter(None, rt.attributes.get("marks", "").split(";")):
+            name, _, ms = item.rpartition("=")
+            real_marks.setdefault(name, []).append(float(ms))
     return {"real_first_s": statistics.median(real_first), "real_drawn_s": statistics.median(real_drawn),
             "real_ready_s": statistics.median(real_ready), "start_s": statistics.median(start),
             "page_s": statistics.median(page_ms) / 1e3, "first_s": statistics.median(first_ms) / 1e3, "wall_s": statistics.median(wall),
             "cpu_s": statistics.median(cpu), "frames": float(res.attributes.get("frames", 0)),
             "plots": float(res.attributes.get("plots", 0)),
-            "marks": {k: statistics.median(v) / 1e3 for k, v in marks.items()}}
+            "marks": {k: statistics.median(v) / 1e3 for k, v in marks.items()},
+            "real_marks": {k: statistics.median(v) / 1e3 for k, v in real_marks.items()}}
+
+
+#: Draws frames of the 3D view as the playback does (one sample per pixel) and at rest (2 x 2),
+#: spread over the run, after the page is ready; the milliseconds of each.
+VIEW_PROBE = """(function () {
+  var S = window.flexsimScene, out = {moving: [], rest: []};
+  if (!S) { return JSON.stringify(out); }
+  for (var i = 0; i < 40; i++) { out.moving.push(S.drawFrame(Math.round(i * (S.frames - 1) / 39), true)); }
+  for (var i = 0; i < 10; i++) { out.rest.push(S.drawFrame(Math.round(i * (S.frames - 1) / 9), false)); }
+  return JSON.stringify(out);
+})()"""
+
+
+def measure_view(html: Path) -> dict[str, float]:
+    """Median milliseconds per frame of the 3D view, playing and at rest (real time)."""
+    import json
+
+    got = json.loads(load_page_real_time(html, evaluate=VIEW_PROBE).value)
+    return {k: statistics.median(v) if v else float("nan") for k, v in got.items()}
 
 
 def main(argv=None) -> int:
@@ -106,12 +132,15 @@ def main(argv=None) -> int:
         rep = write_report(results, html, model_path=args.model)
         write_wall, write_cpu = time.perf_counter() - t0, time.process_time() - c0
         empty = write_page(tmp / "empty.html", "<!DOCTYPE html>\n<html><body data-ready=\"1\"></body></html>\n")
-        plotly_only = write_page(tmp / "plotly.html", page("plotly.js only", "<p>nothing</p>"))
+        # plotly.js run inline, as a page that only parses it (a report runs it after its first paint)
+        plotly_only = write_page(tmp / "plotly.html", page("plotly.js only", "<p>nothing</p>", [plotly_js()],
+                                                                with_plotly=False))
         rows = []
         for name, path, fragment in (("report", html, ""), ("report, every group opened", html, "open-all"),
                                      ("plotly.js alone", plotly_only, ""), ("empty page", empty, "")):
             m = measure_loads(path, args.loads, fragment)
             rows.append((name, path.stat().st_size / 1e6, m))
+        view = measure_view(html)
         if args.screenshot:
             screenshot(html, args.screenshot)
             print(f"screenshot: {args.screenshot}", file=sys.stderr)
@@ -138,12 +167,14 @@ def main(argv=None) -> int:
 
     for name, size, m in rows:
         print(f"| {name} | {size:.2f} | {sec(m['first_s'])} | {sec(m['page_s'])} | {m['wall_s']:.2f} | {m['cpu_s']:.2f} |")
-    report = rows[0][2]["marks"]
+    report = rows[0][2]["real_marks"]
     if report:
-        print("\nwhere the report's time goes (page clock, median of the loads):\n")
+        print("\nwhere the report's time goes (real time, page clock from navigation start, median of the loads):\n")
         print("| point | page clock [s] |\n|---|---|")
         for name, s in sorted(report.items(), key=lambda kv: kv[1]):
             print(f"| {name} | {s:.2f} |")
+    print(f"\n3D view, one frame drawn (median, real time): {view['moving']:.1f} ms while playing or dragging "
+          f"(1 sample per pixel), {view['rest']:.1f} ms at rest (2 x 2 samples per pixel)")
     return 0
 
 

@@ -20,7 +20,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping
 
 from flexsim.errors import FlexsimError
 
@@ -204,11 +204,14 @@ class RealTimeLoad:
         Seconds from starting Chromium until it answered (browser start-up).
     ready_s
         Seconds from the navigation command to ``ready``, measured outside the browser.
+    value
+        What the ``evaluate`` expression returned once the page was ready (JSON-like), or None.
     """
 
     attributes: Mapping[str, str]
     start_s: float
     ready_s: float
+    value: Any = None
 
 
 class _Pipe:
@@ -248,10 +251,12 @@ class _Pipe:
 
 
 def load_page_real_time(page: str | Path, *, timeout: float = 120.0, exe: str | None = None,
-                        fragment: str = "", poll_s: float = 0.02) -> RealTimeLoad:
+                        fragment: str = "", poll_s: float = 0.02, evaluate: str | None = None) -> RealTimeLoad:
     """Open ``page`` in headless Chromium, offline, in real time (the DevTools protocol over a
     pipe; :func:`load_page` lets virtual time run ahead whenever the page is idle, so its
-    page clock is not a user's), and wait until the page's probe reports ``ready``.
+    page clock is not a user's), and wait until the page's probe reports ``ready``; then
+    evaluate the JavaScript expression ``evaluate`` in the page, if given (its value, awaited if
+    it is a promise, is the result's ``value``: e.g. a benchmark's timing of the 3D view).
 
     Raises
     ------
@@ -299,6 +304,13 @@ def load_page_real_time(page: str | Path, *, timeout: float = 120.0, exe: str | 
                 if time.perf_counter() - t1 > timeout:
                     raise BrowserError(f"{page}: not ready within {timeout:g} s of real time")
                 time.sleep(poll_s)
+            value = None
+            if evaluate is not None:
+                got = pipe.call("Runtime.evaluate", {"expression": evaluate, "returnByValue": True,
+                                                     "awaitPromise": True}, session, timeout=timeout)
+                if "exceptionDetails" in got:
+                    raise BrowserError(f"{page}: the expression failed: {got['exceptionDetails']}")
+                value = got.get("result", {}).get("value")
         finally:
             os.close(to_w)
             os.close(from_r)
@@ -310,4 +322,4 @@ def load_page_real_time(page: str | Path, *, timeout: float = 120.0, exe: str | 
             proc.wait()
     # dataset's camelCase names as the data attributes load_page reads (firstMs -> first-ms)
     attributes = {re.sub(r"([A-Z])", lambda m: "-" + m.group(1).lower(), k): str(v) for k, v in data.items()}
-    return RealTimeLoad(attributes, start_s, ready_s)
+    return RealTimeLoad(attributes, start_s, ready_s, value)

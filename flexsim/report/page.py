@@ -1,27 +1,29 @@
 """One self-contained HTML page: plotly.js inlined, figures, tables, a probe for tests.
 
 The page never fetches anything: plotly.js (shipped inside the ``plotly`` Python package)
-is inlined in ``<head>``, data travel in ``<script type="application/json">`` blocks, and
-no element has a ``src`` or ``href`` pointing elsewhere.
+is inlined at the end of ``<body>`` as inert text (``<script type="text/plain">``) and run by
+the finishing script when the first figure needs it, so its parse (1-2 s) comes after the
+content is painted; data travel in ``<script type="application/json">`` blocks, and no
+element has a ``src`` or ``href`` pointing elsewhere.
 
-A small script placed before plotly.js records every uncaught error and every
-``console.error`` call. Figures inside a ``<details class="flexsim-group">`` are drawn when it
-is opened (``#open-all`` in the address opens all); the others at load: those of the first
-screen at once, then the set-ups a page's scripts put in ``flexsimProbe.after`` (after the
-first paint: the 3D view), then the rest. Once those are drawn (the promises of
-``Plotly.newPlot``), it writes into ``<body>`` the data attributes ``data-ready="1"``,
-``data-plots`` (figures drawn), ``data-figures`` (figures in the page), ``data-plot-ranges``
-(each drawn figure's lines' plotted y min and max, ``id:min,max|...;...``), ``data-errors``
-(errors seen, the texts in ``#flexsim-errors``), ``data-resources`` (resource requests the
-browser made, from the Resource Timing API), ``data-first-ms`` (milliseconds from navigation
-start to the first screen drawn and painted: the figures near the top, the 3D view's frame
-and controls; its WebGL scene follows), ``data-load-ms`` (to
-everything drawn), ``data-marks`` (the timeline, ``name=ms;...``: the navigation's response
-end, DOM interactive and content loaded, the first paints, and the page's own
-``performance.mark`` points: plotly.js parsed, content parsed, the 3D view's set-up, first
-screen drawn) and whatever the page's own
-scripts add (the 3D view adds ``data-frames``). A headless browser's ``--dump-dom``
-shows them; ``tests/flexsim/test_report_browser.py`` and ``benchmarks/report.py`` read them.
+A small script in ``<head>`` records every uncaught error and every ``console.error`` call.
+Figures inside a ``<details class="flexsim-group">`` are drawn when it is opened
+(``#open-all`` in the address opens all); the others at load: once the content is painted,
+first the set-ups a page's scripts put in ``flexsimProbe.after`` (the 3D view), then the
+figures of the first screen, then the rest. Once those are drawn (the promises of
+``Plotly.newPlot``) and plotly.js is ready, it writes into ``<body>`` the data attributes
+``data-ready="1"``, ``data-plots`` (figures drawn), ``data-figures`` (figures in the page),
+``data-plot-ranges`` (each drawn figure's lines' plotted y min and max,
+``id:min,max|...;...``), ``data-errors`` (errors seen, the texts in ``#flexsim-errors``),
+``data-resources`` (resource requests the browser made, from the Resource Timing API),
+``data-first-ms`` (milliseconds from navigation start to the first screen drawn and painted:
+the content, the 3D view and the figures near the top), ``data-load-ms`` (to everything
+drawn), ``data-marks`` (the timeline, ``name=ms;...``: the navigation's response end, DOM
+interactive and content loaded, the first paints, and the page's own ``performance.mark``
+points: content parsed, the 3D view's set-up and drawing, plotly.js parsed, first screen
+drawn) and whatever the page's own scripts add (the 3D view adds ``data-frames``). A
+headless browser's ``--dump-dom`` shows them; ``tests/flexsim/report/test_report_browser.py``
+and ``benchmarks/report.py`` read them.
 """
 
 from __future__ import annotations
@@ -80,11 +82,31 @@ _FINISH = """
   var config = {responsive: true, displaylogo: false};
   var drawn = {};  // figure id -> promise of its drawing (each figure is drawn once)
   function target(block) { return document.getElementById(block.dataset.target); }
+  // plotly.js (4.8 MB) travels as inert text and runs when the first figure needs it: its
+  // parse (1-2 s) then follows the first paint instead of holding the whole page back
+  var plotlyLoaded = null;
+  function plotly() {
+    if (!plotlyLoaded) {
+      plotlyLoaded = new Promise(function (ok) { setTimeout(ok, 0); }).then(function () {
+        var source = document.getElementById('flexsim-plotly-js');
+        if (!window.Plotly && source) {
+          var script = document.createElement('script');
+          script.text = source.textContent;
+          document.head.appendChild(script);
+          probe.mark('plotly.js parsed');
+        }
+        if (!window.Plotly) { throw new Error('plotly.js did not load'); }
+      });
+    }
+    return plotlyLoaded;
+  }
   function draw(block) {
     var id = block.dataset.target;
     if (!drawn[id]) {
-      var fig = JSON.parse(block.textContent);
-      drawn[id] = Plotly.newPlot(target(block), fig.data, fig.layout || {}, config);
+      drawn[id] = plotly().then(function () {
+        var fig = JSON.parse(block.textContent);
+        return Plotly.newPlot(target(block), fig.data, fig.layout || {}, config);
+      });
     }
     return drawn[id];
   }
@@ -102,8 +124,8 @@ _FINISH = """
     return g !== null && !g.open;
   }
   var visible = blocks.filter(function (b) { return !folded(b); });
-  // the figures on the first screen at once; then the page's deferred set-ups (the 3D view, after
-  // the first paint), then the other open figures one by one
+  // the content painted first, then the page's deferred set-ups (the 3D view), then the figures on
+  // the first screen, then the other open figures one by one
   var first = visible.filter(function (b) { return target(b).getBoundingClientRect().top < window.innerHeight; });
   var later = visible.filter(function (b) { return first.indexOf(b) < 0; });
   function painted() {  // once the browser has painted the page (1 s at most)
@@ -114,18 +136,18 @@ _FINISH = """
       setTimeout(ok, 1000);
     });
   }
-  var shown = Promise.all(probe.pending.concat(first.map(draw))).then(painted).then(function () {
+  var deferred = Promise.all(probe.pending).then(painted).then(function () {
+    return Promise.all(probe.after.map(function (setUp) { return setUp(); }));
+  });
+  var shown = deferred.then(function () { return Promise.all(first.map(draw)); }).then(painted).then(function () {
     probe.mark('first screen drawn');
     document.body.dataset.firstMs = String(Math.round(performance.now()));
-  });
-  var deferred = shown.then(function () {
-    return Promise.all(probe.after.map(function (setUp) { return setUp(); }));
   });
   var all = later.reduce(function (chain, block) {
     return chain.then(function () {
       return new Promise(function (ok) { setTimeout(ok, 0); }).then(function () { return draw(block); });
     });
-  }, deferred);
+  }, shown);
   // every drawn figure's y range per line, as plotted (after decimation): "id:min,max|min,max;..."
   function ranges() {
     return Object.keys(drawn).map(function (id) {
@@ -138,7 +160,9 @@ _FINISH = """
     }).join(';');
   }
   all.then(function () {
-    return Promise.all(Object.keys(drawn).map(function (id) { return drawn[id]; }));
+    // plotly.js is ready when the page is, even if every figure is folded: opening one is then quick
+    return Promise.all(Object.keys(drawn).map(function (id) { return drawn[id]; })
+                       .concat(blocks.length ? [plotly()] : []));
   }).then(function () {
     var body = document.body;
     body.dataset.plots = String(Object.keys(drawn).length);
@@ -256,8 +280,9 @@ def table(rows: Iterable[Sequence[Any]], headers: Sequence[str] = (), numeric: S
     return "\n".join(out) + "\n"
 
 
-def page(title: str, body: str, scripts: Sequence[str] = ()) -> str:
-    """The whole page: probe, plotly.js, style, ``body`` and the finishing script.
+def page(title: str, body: str, scripts: Sequence[str] = (), *, with_plotly: bool = True) -> str:
+    """The whole page: probe, style, ``body``, plotly.js (as inert text, run by the finishing
+    script when the first figure is drawn) and the finishing script.
 
     Parameters
     ----------
@@ -268,20 +293,22 @@ def page(title: str, body: str, scripts: Sequence[str] = ()) -> str:
     scripts
         Further inline scripts, run after the content is parsed and before the figures are
         drawn (the 3D viewer).
+    with_plotly
+        Carry plotly.js (False: a page without figures, such as a benchmark's control page).
     """
     parts = [
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">",
         f"<title>{esc(title)}</title>",
         f"<style>{_STYLE}</style>",
         f"<script>{_PROBE}</script>",
-        f"<script>{plotly_js()}</script>",
-        "<script>window.flexsimProbe.mark('plotly.js parsed');</script>",
         "</head><body>",
         body,
         '<pre id="flexsim-errors"></pre>',
         "<script>window.flexsimProbe.mark('content parsed');</script>",
     ]
     parts += [f"<script>{s}</script>" for s in scripts]
+    if with_plotly:
+        parts.append(f'<script type="text/plain" id="flexsim-plotly-js">{plotly_js()}</script>')
     parts.append(f"<script>{_FINISH}</script>")
     parts.append("</body></html>\n")
     return "\n".join(parts)

@@ -23,9 +23,9 @@ import numpy as np
 
 from flexsim.errors import FlexsimError, ResultsError
 
-from .page import check_html_output, esc, figure_block, json_for_script, page, table, typed, write_page
+from .page import check_html_output, esc, figure_block, page, table, typed, write_page
 from .scene3d import FRAME_BYTES, MAX_FRAMES, scene_payload
-from .viewer import VIEWER_JS
+from .viewer import VIEWER_JS, scene_section
 
 log = logging.getLogger(__name__)
 
@@ -418,23 +418,7 @@ def write_report(
     scripts = []
     if payload is not None:
         n_frames = payload.n_frames
-        resampled = (f"{payload.n_frames} frames: one every {payload.stride} of {payload.n_recorded} samples"
-                     if payload.stride > 1 else f"{payload.n_frames} frames (every sample)")
-        sources = ", ".join(f"{b['name']}: {b['source']}" for b in payload.data["bodies"])
-        body.append(
-            '<div class="controls"><button id="flexsim-play">Play</button>'
-            '<input id="flexsim-time" type="range" min="0" max="0" value="0" step="1" style="width:50%">'
-            '<span id="flexsim-time-label"></span>'
-            '<label>frames per step <input id="flexsim-step" type="number" min="1" step="1" '
-            'style="width:4em"></label>'
-            '<label>deformation scale <input id="flexsim-scale" type="number" min="0" step="any" '
-            'style="width:6em"></label></div>'
-            '<div id="flexsim-scene" style="height:560px;border:1px solid #ddd">'
-            '<p class="note">The 3D view is set up once the page has opened.</p></div>'
-            f'<p class="note">{esc(resampled)}; surfaces: {esc(sources)} (surface = exact mode shapes of the '
-            'SID mesh, kelvinlet = interpolated from the SID nodes, as <code>flexsim animate</code>). The '
-            'deformation scale multiplies the elastic displacement only.</p>'
-            f'<script type="application/json" id="flexsim-scene-data">{json_for_script(payload.data)}</script>')
+        body.append(scene_section(payload))
         scripts.append(VIEWER_JS)
     else:
         body.append(f'<p class="note" id="flexsim-no-scene">No 3D view: {esc(note)}</p>')

@@ -12,6 +12,7 @@ and says so, unless ``FLEXSIM_SKIP_BROWSER=1`` is set (a local run without a bro
 
 from __future__ import annotations
 
+import json
 import os
 
 import numpy as np
@@ -165,3 +166,69 @@ def test_study_page_in_headless_chromium(tmp_path, chromium):
     load = load_page(page, exe=chromium)
     assert load.attributes.get("ready") == "1" and load.errors == ()
     assert load.attributes["plots"] == "1" and load.requests == ()
+
+
+def _box(lo, hi):
+    """The 8 corners and 12 triangles of an axis-aligned box."""
+    corners = np.array([[(hi if m >> a & 1 else lo)[a] for a in range(3)] for m in range(8)], dtype=float)
+    quads = [(0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5)]
+    return corners, np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))])
+
+
+def _still_body(name, color, points, triangles):
+    from flexsim.report.page import b64_array
+
+    frames = 2
+    return {"name": name, "source": "rigid", "color": color, "n": len(points), "nq": 0,
+            "points": b64_array(points), "triangles": b64_array(triangles, "uint32"),
+            "modes": b64_array(np.zeros((0, len(points), 3))), "position": b64_array(np.zeros((frames, 3))),
+            "rotation": b64_array(np.tile(np.eye(3).ravel(), (frames, 1))), "q": b64_array(np.zeros((frames, 0)))}
+
+
+def test_viewer_hides_what_is_behind_by_depth_not_by_drawing_order(tmp_path, chromium):
+    """The 3D view resolves visibility per pixel (a depth buffer), so a small box in front of
+    a tilted plate is seen even where the plate's triangle is, on average, nearer the viewer
+    than the whole box (an order of triangles by their mean depth, the painter's algorithm,
+    would paint the plate over it, and so would drawing the bodies in their order).
+
+    Camera at azimuth 0, elevation 0 with z up: screen right = +y, screen up = +z, towards
+    the viewer = +x. The plate x = -2 y (|y|, |z| <= 1) is two triangles; the one holding
+    (y, z) = (0.5, 0) has mean depth x = -2/3; the box (x in [-0.78, -0.72], y in [0.4, 0.6],
+    |z| <= 0.1) lies nearer than the plate everywhere (there x <= -0.8) and farther than -2/3.
+    """
+    from flexsim.report.page import b64_array
+    from flexsim.report.scene3d import ScenePayload
+    from flexsim.report.viewer import VIEWER_JS, scene_section
+
+    plate = np.array([[2.0, -1, -1], [-2, 1, -1], [-2, 1, 1], [2, -1, 1]])
+    box_points, box_triangles = _box((-0.78, 0.4, -0.1), (-0.72, 0.6, 0.1))
+    data = {"time": b64_array(np.array([0.0, 1.0])),
+            "up": "z", "scale": 1.0, "range": [[-2.0, 2.0], [-1.0, 1.0], [-1.0, 1.0]],
+            # the box first: drawn first, so the plate's triangles come after it
+            "bodies": [_still_body("box", "rgb(220,40,40)", box_points, box_triangles),
+                       _still_body("plate", "rgb(40,40,220)", plate, np.array([[0, 1, 2], [0, 2, 3]]))]}
+    out = write_page(tmp_path / "depth.html",
+                     page("depth", scene_section(ScenePayload(data, 2, 2)), [VIEWER_JS]))
+    probe = """(function () {
+      var S = window.flexsimScene, canvas = document.querySelector('#flexsim-scene canvas');
+      var dpr = window.devicePixelRatio || 1;
+      function seen(x, y, z) {
+        var p = S.project(x, y, z), c = canvas.getContext('2d').getImageData(Math.floor(p[0] * dpr), Math.floor(p[1] * dpr), 1, 1).data;
+        return {body: S.bodyAt(p[0], p[1]), rgb: [c[0], c[1], c[2]]};
+      }
+      S.setView(0, 0);
+      var out = {box: seen(-0.72, 0.5, 0), plate: seen(-0.5, 0.25, 0), other: seen(1.0, -0.5, 0.5), empty: seen(0, 0, 1.03)};
+      document.querySelectorAll('#flexsim-scene input[type=checkbox]')[0].click();  // the legend: hide the box
+      S.setView(0, 0);
+      out.hidden = seen(-0.72, 0.5, 0);
+      return JSON.stringify(out);
+    })()"""
+    load = load_page_real_time(out, exe=chromium, evaluate=probe)
+    assert load.attributes["errors"] == "0" and load.attributes["frames"] == "2", load.attributes
+    seen = json.loads(load.value)
+    red, blue = (lambda c: c[0] > 2 * c[2]), (lambda c: c[2] > 2 * c[0])
+    assert seen["box"]["body"] == "box" and red(seen["box"]["rgb"]), seen
+    assert seen["plate"]["body"] == "plate" and blue(seen["plate"]["rgb"]), seen
+    assert seen["other"]["body"] == "plate" and blue(seen["other"]["rgb"]), seen  # the plate's other triangle
+    assert seen["empty"]["body"] is None and seen["empty"]["rgb"] == [255, 255, 255], seen
+    assert seen["hidden"]["body"] == "plate" and blue(seen["hidden"]["rgb"]), seen
