@@ -18,6 +18,7 @@ import scipy.sparse as sp
 
 from ..errors import ReductionError
 from .solver import Factor, factorize, leading_upper
+from .sparse_product import SparseProduct
 
 log = logging.getLogger(__name__)
 
@@ -86,7 +87,9 @@ def craig_bampton(K: sp.csr_matrix, M: sp.csr_matrix, nb: int, n_fixed: int,
     M = sp.csr_matrix(M)
     # K_ii and M_ii are nearly all of K and M: products go through K and M themselves and
     # the factorization gets the upper triangle only (at 1.28M DOFs each copy is 1.2 GB)
-    Kii, Mii = InteriorBlock(K, ni), InteriorBlock(M, ni)
+    # (products with dense blocks through MKL's multi-threaded sparse BLAS where it loads)
+    Kp, Mp = SparseProduct(K), SparseProduct(M)
+    Kii, Mii = InteriorBlock(Kp, ni), InteriorBlock(Mp, ni)
     Kib = K[:ni, ni:]
     if reuse is not None:
         fac, psi = reuse.factor, reuse.V[:ni, :nb]
@@ -101,7 +104,7 @@ def craig_bampton(K: sp.csr_matrix, M: sp.csr_matrix, nb: int, n_fixed: int,
     # normalization then magnifies: that M Q is no longer M times Q.
     Vb = np.zeros((n, nb))
     Vb[:ni], Vb[ni:] = psi, np.eye(nb)
-    KVb, MVb = K @ Vb, M @ Vb
+    KVb, MVb = Kp @ Vb, Mp @ Vb
     k = min(max(n_fixed, 1), ni - 2)
     if method == "modes":
         f, phi = _fixed_modes(Kii, Mii, fac, k, f_fixed)
@@ -118,7 +121,7 @@ def craig_bampton(K: sp.csr_matrix, M: sp.csr_matrix, nb: int, n_fixed: int,
     V[:, :nb], KV[:, :nb], MV[:, :nb] = Vb, KVb, MVb
     V[:ni, nb:] = phi
     KV[:ni, nb:], KV[ni:, nb:] = Kphi, K[ni:, :ni] @ phi
-    MV[:, nb:] = M @ V[:, nb:]
+    MV[:, nb:] = Mp @ V[:, nb:]
     Kr = V.T @ KV
     Mr = V.T @ MV
     return CBBasis(V, 0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T), nb, f, fac, method,
@@ -208,9 +211,10 @@ def _krylov_basis(Kii, Mii, fac: Factor, k: int, start: np.ndarray,
 
 
 class InteriorBlock:
-    """The leading ``ni x ni`` block of a sparse matrix as a product, without a copy of it."""
+    """The leading ``ni x ni`` block of a sparse matrix (or :class:`SparseProduct`) as a
+    product, without a copy of it."""
 
-    def __init__(self, A: sp.csr_matrix, ni: int) -> None:
+    def __init__(self, A, ni: int) -> None:
         self.A, self.shape = A, (ni, ni)
 
     def __matmul__(self, X: np.ndarray) -> np.ndarray:

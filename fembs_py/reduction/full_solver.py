@@ -27,6 +27,7 @@ import scipy.sparse as sp
 
 from ..errors import ReductionError
 from .craig_bampton import CBBasis, ColumnBuffer
+from .sparse_product import SparseProduct
 
 log = logging.getLogger(__name__)
 #: Largest residual accepted when it stops decreasing: eigenvalues then err by ~1e-8.
@@ -58,6 +59,14 @@ class FullSolver:
     cb: CBBasis
     clamped: np.ndarray
     R: np.ndarray | None
+
+    @cached_property
+    def _K_product(self) -> SparseProduct:
+        return SparseProduct(self.K)
+
+    @cached_property
+    def _M_product(self) -> SparseProduct:
+        return SparseProduct(self.M)
 
     def __post_init__(self) -> None:
         n = self.K.shape[0]
@@ -144,7 +153,7 @@ class FullSolver:
         Qb, MQb, KQb = (ColumnBuffer(n, 4 * X.shape[1]) for _ in range(3))
         best = np.inf
         for _ in range(max_steps):
-            MX = self.M @ X
+            MX = self._M_product @ X
             if Qb.n:
                 for _ in range(2):  # Gram-Schmidt twice in the M inner product
                     C = MQb.view.T @ X
@@ -157,7 +166,7 @@ class FullSolver:
             Q = X @ scale
             Qb.append(Q)
             MQb.append(MX @ scale)
-            KQb.append(self.K @ Q)
+            KQb.append(self._K_product @ Q)
             Qa, MQa, KQa = Qb.view, MQb.view, KQb.view
             Kq = Qa.T @ KQa
             lam, Y = np.linalg.eigh(0.5 * (Kq + Kq.T))
