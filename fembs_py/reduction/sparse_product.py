@@ -47,11 +47,18 @@ class _Descr(ctypes.Structure):
     _fields_ = [("type", ctypes.c_int), ("mode", ctypes.c_int), ("diag", ctypes.c_int)]
 
 
+def ilp64_layer() -> bool:
+    """Whether ``MKL_INTERFACE_LAYER`` selects MKL's 64-bit integers (``ILP64``, also in a
+    list such as ``GNU,ILP64``)."""
+    value = os.environ.get("MKL_INTERFACE_LAYER", "")
+    return "ILP64" in {part.strip().upper() for part in value.split(",")}
+
+
 @functools.cache
 def _spblas():
     """MKL's sparse BLAS entry points (the runtime PARDISO loads), or None."""
-    if os.environ.get("MKL_INTERFACE_LAYER", "").strip().upper().startswith("ILP64"):
-        return None  # 64-bit integers: the calls below pass 32-bit ones
+    if ilp64_layer():
+        return None  # 64-bit integers: the calls below pass 32-bit ones (MKL would crash)
     from .pardiso import _runtime
 
     lib = _runtime()
@@ -124,7 +131,13 @@ class SparseProduct:
         self._finalizer = weakref.finalize(self, _destroy, handle, destroy)
         self.backend = "mkl"
 
+    def __reduce__(self):
+        # a copy or a pickle gets a handle of its own (a shared one would outlive its owner)
+        return (SparseProduct, (self.A,))
+
     def __matmul__(self, X):
+        if sp.issparse(X):
+            return self.A @ X
         X = np.asarray(X)
         if self._handle is None or X.dtype != np.float64 or X.ndim not in (1, 2) \
                 or X.shape[0] != self.shape[1] or X.size == 0 or (X.ndim == 2 and X.shape[1] > _INT32_MAX):

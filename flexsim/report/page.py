@@ -222,8 +222,10 @@ def esc(text: Any) -> str:
 
 
 def json_for_script(data: Any) -> str:
-    """JSON safe to put inside ``<script type="application/json">`` (no ``</``)."""
-    return json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    """JSON safe to put inside ``<script type="application/json">``: every ``<`` written as
+    ``\\u003c`` (JSON has ``<`` only inside strings), so no ``</script`` and no ``<!--`` (which
+    would keep the script element open past its end) can appear in it, whatever the names."""
+    return json.dumps(data, separators=(",", ":"), allow_nan=False).replace("<", "\\u003c")
 
 
 def b64_array(array: np.ndarray, dtype: str = "float32") -> str:

@@ -74,6 +74,7 @@ VIEWER_JS = r"""
     function f32(s) { return new Float32Array(bytes(s)); }
     function u32(s) { return new Uint32Array(bytes(s)); }
     var time = f32(D.time), nf = time.length, K = D.scale, frame = 0;
+    if (!nf) { div.textContent = 'No frames to show.'; return Promise.resolve(); }
     var bodies = D.bodies.map(function (b) {
       var rgb = (b.color.match(/[\d.]+/g) || [128, 128, 128]).slice(0, 3).map(Number);
       return {name: b.name, source: b.source, color: b.color, rgb: rgb, n: b.n, nq: b.nq, c: f32(b.points),
@@ -164,7 +165,7 @@ VIEWER_JS = r"""
       return 0.92 * Math.min(w / Math.max(hi[0] - lo[0], 1e-12), h / Math.max(hi[1] - lo[1], 1e-12));
     }
     var light = (function () { var l = [-0.35, 0.55, 1.0], s = Math.hypot(l[0], l[1], l[2]); return l.map(function (v) { return v / s; }); })();
-    var LEVELS = 64, buffers = null;
+    var LEVELS = 64, buffers = null, buffersBySamples = {};
     // a body's colour at each shading level, as the canvas's 32-bit RGBA pixel (little-endian bytes)
     bodies.forEach(function (b) {
       b.pixels = new Uint32Array(LEVELS);
@@ -183,10 +184,13 @@ VIEWER_JS = r"""
       var w = Math.max(1, div.clientWidth), h = Math.max(1, div.clientHeight);
       var W = Math.round(w * dpr), H = Math.round(h * dpr), s = dpr * SS, WS = W * SS, HS = H * SS;
       if (canvas.width !== W || canvas.height !== H) { canvas.width = W; canvas.height = H; }
-      if (!buffers || buffers.w !== WS || buffers.h !== HS) {
+      // one set of buffers per sampling (moving, at rest), kept while the canvas keeps its size
+      buffers = buffersBySamples[SS];
+      if (!buffers || buffers.W !== W || buffers.H !== H) {
         var img = ctx.createImageData(W, H);
-        buffers = {w: WS, h: HS, depth: new Float32Array(WS * HS), colour: new Uint32Array(WS * HS),
-                   id: new Uint8Array(WS * HS), img: img, out: new Uint32Array(img.data.buffer)};
+        buffers = buffersBySamples[SS] = {
+          W: W, H: H, w: WS, h: HS, depth: new Float32Array(WS * HS), colour: new Uint32Array(WS * HS),
+          id: new Uint16Array(WS * HS), img: img, out: new Uint32Array(img.data.buffer)};
       }
       var zbuf = buffers.depth, cbuf = buffers.colour, ibuf = buffers.id;
       zbuf.fill(-Infinity); cbuf.fill(0xffffffff); ibuf.fill(0);
@@ -344,7 +348,7 @@ VIEWER_JS = r"""
     });
     slider.max = String(nf - 1);
     scaleBox.value = String(K);
-    var playing = false;
+    var playing = false, pending = 0;
     function show(f, move) {
       frame = Math.max(0, Math.min(nf - 1, f | 0));
       slider.value = String(frame);
@@ -353,14 +357,16 @@ VIEWER_JS = r"""
       return Promise.resolve();
     }
     function tick() {
+      pending = 0;
       if (!playing) { return; }
       show(frame + step < nf ? frame + step : 0, true);
-      window.requestAnimationFrame(tick);
+      pending = window.requestAnimationFrame(tick);
     }
     play.addEventListener('click', function () {
       playing = !playing;
       play.textContent = playing ? 'Pause' : 'Play';
-      if (playing) { window.requestAnimationFrame(tick); }
+      if (pending) { window.cancelAnimationFrame(pending); pending = 0; }  // one playback loop at most
+      if (playing) { pending = window.requestAnimationFrame(tick); }
     });
     slider.addEventListener('input', function () { show(parseInt(slider.value, 10), true); });
     scaleBox.addEventListener('change', function () {

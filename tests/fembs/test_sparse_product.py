@@ -77,8 +77,9 @@ def test_a_runtime_that_computes_wrong_products_is_not_used(monkeypatch, caplog)
     assert np.array_equal(P @ x, A @ x)  # and from then on
 
 
-def test_ilp64_layer_is_never_called_with_32_bit_integers(monkeypatch):
-    monkeypatch.setenv("MKL_INTERFACE_LAYER", "ILP64")
+@pytest.mark.parametrize("layer", ["ILP64", "GNU,ILP64", " intel , ilp64 "])
+def test_ilp64_layer_is_never_called_with_32_bit_integers(monkeypatch, layer):
+    monkeypatch.setenv("MKL_INTERFACE_LAYER", layer)
     sparse_product._spblas.cache_clear()
     try:
         assert SparseProduct(_matrix(200)).backend == "scipy"
@@ -86,3 +87,23 @@ def test_ilp64_layer_is_never_called_with_32_bit_integers(monkeypatch):
         monkeypatch.delenv("MKL_INTERFACE_LAYER")
         sparse_product._spblas.cache_clear()
 
+
+
+def test_copies_and_pickles_have_their_own_handle():
+    import copy
+    import gc
+    import pickle
+
+    A = _matrix(600)
+    x = np.random.default_rng(5).standard_normal((600, 3))
+    P = SparseProduct(A)
+    backend = P.backend
+    copies = [copy.copy(P), copy.deepcopy(P), pickle.loads(pickle.dumps(P))]
+    del P
+    gc.collect()  # the original's handle is destroyed: the copies must not use it
+    for Q in copies:
+        assert np.allclose(Q @ x, A @ x, rtol=1e-14, atol=0)
+        # a handle shared with the destroyed one fails in MKL, which turns MKL off for Q
+        assert Q.backend == backend
+    S = sp.random(600, 2, density=0.1, random_state=0, format="csr")
+    assert np.allclose((copies[0] @ S).toarray(), (A @ S).toarray())  # a sparse right side: scipy's

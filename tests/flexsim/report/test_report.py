@@ -247,3 +247,17 @@ def test_typed_arrays_carry_gaps_not_infinities():
     assert value["dtype"] == "f4" and got[0] == 1.0 and got[4] == 2.0 and np.isnan(got[1:4]).all()
     with pytest.raises(FlexsimError, match="not int8"):
         typed(np.zeros(2), "int8")
+
+
+def test_json_in_a_script_element_cannot_end_or_hide_the_element():
+    """A name with ``</script>`` or ``<!--<script`` inside the page's JSON would end the data
+    block early, or keep it open past its end (the HTML parser's escaped state): every ``<``
+    is written as ``\\u003c`` and the JSON reads back the same."""
+    import json
+
+    from flexsim.report.page import json_for_script
+
+    data = {"bodies": [{"name": "a</script><!--<script>b", "source": "x<y"}], "n": [1, 2]}
+    text = json_for_script(data)
+    assert "<" not in text
+    assert json.loads(text) == data
