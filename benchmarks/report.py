@@ -62,7 +62,7 @@ def run_engine(directory: Path, t_end: float) -> Path:
 
 
 def measure_loads(html: Path, loads: int, fragment: str = "") -> dict[str, float]:
-    page_ms, first_ms, wall, cpu, marks = [], [], [], [], {}
+    page_ms, first_ms, wall, cpu = [], [], [], []
     for _ in range(loads):
         before = children_cpu()
         res = load_page(html, fragment=fragment)
@@ -72,9 +72,7 @@ def measure_loads(html: Path, loads: int, fragment: str = "") -> dict[str, float
         page_ms.append(float(res.attributes.get("load-ms", "nan")))
         first_ms.append(float(res.attributes.get("first-ms", "nan")))
         wall.append(res.wall_time)
-        for item in filter(None, res.attributes.get("marks", "").split(";")):
-            name, _, ms = item.rpartition("=")
-            marks.setdefault(name, []).append(float(ms))
+    # the timeline from the real-time loads only: under virtual time its points bunch together
     real_first, real_drawn, real_ready, start, real_marks = [], [], [], [], {}
     for _ in range(loads):  # as a user opens it: real time (the loads above: virtual time)
         rt = load_page_real_time(html, fragment=fragment)
@@ -90,7 +88,6 @@ def measure_loads(html: Path, loads: int, fragment: str = "") -> dict[str, float
             "page_s": statistics.median(page_ms) / 1e3, "first_s": statistics.median(first_ms) / 1e3, "wall_s": statistics.median(wall),
             "cpu_s": statistics.median(cpu), "frames": float(res.attributes.get("frames", 0)),
             "plots": float(res.attributes.get("plots", 0)),
-            "marks": {k: statistics.median(v) / 1e3 for k, v in marks.items()},
             "real_marks": {k: statistics.median(v) / 1e3 for k, v in real_marks.items()}}
 
 

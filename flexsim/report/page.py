@@ -128,7 +128,7 @@ _FINISH = """
   // the first screen, then the other open figures one by one
   var first = visible.filter(function (b) { return target(b).getBoundingClientRect().top < window.innerHeight; });
   var later = visible.filter(function (b) { return first.indexOf(b) < 0; });
-  function painted() {  // once the browser has painted the page (1 s at most)
+  function painted() {  // once the browser has painted the page (1 s at most; the first paint is buffered)
     return new Promise(function (ok) {
       if (!window.PerformanceObserver) { setTimeout(ok, 0); return; }
       new PerformanceObserver(function (list, observer) { observer.disconnect(); ok(); })
@@ -139,7 +139,7 @@ _FINISH = """
   var deferred = Promise.all(probe.pending).then(painted).then(function () {
     return Promise.all(probe.after.map(function (setUp) { return setUp(); }));
   });
-  var shown = deferred.then(function () { return Promise.all(first.map(draw)); }).then(painted).then(function () {
+  var shown = deferred.then(function () { return Promise.all(first.map(draw)); }).then(function () {
     probe.mark('first screen drawn');
     document.body.dataset.firstMs = String(Math.round(performance.now()));
   });
