@@ -286,6 +286,7 @@ def vs_ccx(dofs: float, repeat: int, ccx: str, threads: int, modes: int) -> int:
         reduce_cmd = fembs + ["reduce", str(msh), "--modes", str(modes), "--frame", "root",
                               "--format", "sid_fem", "-o", str(work / "bar.SID_FEM")]
         env_f = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+        env_f.pop("PYTHONDONTWRITEBYTECODE", None)  # a user's install has its bytecode
         env_c = dict(os.environ, OMP_NUM_THREADS=str(threads))
         ccx_cmd = [exe, "-i", "bar_ccx"]
         _timed(reduce_cmd, work, env_f)  # warm-up: numba's cache, the page cache (not timed)

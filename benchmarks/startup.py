@@ -58,6 +58,10 @@ def _child(args: list[str], src: Path, cache: Path,
     # the beam's bending-form cache beside the numba cache: empty on a cold run as well
     env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(cache), MPLBACKEND="Agg",
                FLEXSIM_CACHE_DIR=f"{cache}-forms", **(extra or {}))
+    # a user's install has its bytecode (pip compiles it, an editable install writes it at
+    # the first import): with PYTHONDONTWRITEBYTECODE set, as on some CI hosts, every run
+    # compiled the product's ~80 modules again (0.15 s of a warm run measured)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     t0 = time.perf_counter()
     p = subprocess.Popen([sys.executable, *args], cwd=src, env=env, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)

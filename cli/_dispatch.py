@@ -41,7 +41,23 @@ def run_main(
     version: str,
     argv: Sequence[str] | None = None,
 ) -> int:
-    """Parse ``argv``, run the subcommand and map known errors to exit code 1."""
+    """Parse ``argv``, run the subcommand and map known errors to exit code 1.
+
+    ``argv`` None means the process's own command line (the console scripts, ``python -m
+    cli.flexsim``): the process ends after this, so the collector's passes at exit are
+    skipped (:mod:`fembs_py.process_exit`, 0.2-0.3 s a run). A caller passing ``argv`` (tests,
+    scripts) keeps its process as it was.
+    """
+    try:
+        return _run_main(prog, description, subcommands, known_errors, version, argv)
+    finally:
+        if argv is None:
+            from fembs_py.process_exit import skip_exit_collection
+
+            skip_exit_collection()
+
+
+def _run_main(prog, description, subcommands, known_errors, version, argv) -> int:
     parser = build_parser(prog, description, subcommands)
     args = parser.parse_args(argv)
     logging.basicConfig(

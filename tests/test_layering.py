@@ -1,7 +1,8 @@
 """The layering of the product packages, read from their imports with ``ast``.
 
 - flexsim imports nothing of fembs_py but its SID contract (``fembs_py.sid``) and the shared
-  file helper (``fembs_py.files``): it must run from a SID file alone;
+  helpers of files (``fembs_py.files``) and of a process's exit (``fembs_py.process_exit``):
+  it must run from a SID file alone;
 - fembs_py never imports flexsim (the preprocessor knows no simulator);
 - no two modules import each other (directly or around a longer loop).
 
@@ -18,7 +19,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("fembs_py", "flexsim", "cli")
-FLEXSIM_MAY_USE = ("fembs_py.sid", "fembs_py.files")
+FLEXSIM_MAY_USE = ("fembs_py.sid", "fembs_py.files", "fembs_py.process_exit")
 
 
 def _modules() -> dict[str, Path]:

@@ -102,6 +102,18 @@ def compile_rows(first: str | None = "direction") -> None:
                        np.zeros(0), 0, True)
 
 
+def helper_main() -> None:
+    """The helper process's work (:class:`Helper`): compile, then exit without the collector's
+    passes at exit (:mod:`fembs_py.process_exit`: 0.35 -> 0.06 s measured), since the caller
+    waits for this process's end."""
+    from fembs_py.process_exit import skip_exit_collection
+
+    try:
+        compile_rows()
+    finally:
+        skip_exit_collection()
+
+
 def child_env(**extra: str) -> dict[str, str]:
     """The environment of a ``python`` child process that imports this very flexsim (the
     folder holding the package first on ``PYTHONPATH``), plus ``extra``."""
@@ -115,7 +127,8 @@ def wanted() -> bool:
     """Whether to use a helper process: ``FLEXSIM_COMPILE_HELPER`` = ``1`` always, ``0``
     never; unset (``auto``): when this process may use two cores (its affinity mask and its
     container's CPU quota: :func:`flexsim.machine.usable_cores`) and two of them are idle now
-    (:func:`flexsim.machine.idle_cores` >= 1.5 over 0.1 s; where that cannot be read, the
+    (:func:`flexsim.machine.idle_cores` >= 1.5 over 0.1 s, what this process's own children
+    use counted as idle: the plot worker ``flexsim run`` has just started; where that cannot be read, the
     1-minute load average below the usable cores minus one). On a busy machine the helper
     would only add the work both processes do to the compile. The load average alone is not
     enough: it lags by a minute, so right after ``pip install`` (or another first run) it
@@ -166,7 +179,7 @@ class Helper:
         env = child_env(FLEXSIM_COMPILE_HELPER="0")
         try:
             proc = subprocess.Popen([sys.executable, "-c",
-                                     "from flexsim.mbs.precompile import compile_rows; compile_rows()"],
+                                     "from flexsim.mbs.precompile import helper_main; helper_main()"],
                                     env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                     stderr=subprocess.PIPE)
         except OSError as exc:

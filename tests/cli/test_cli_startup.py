@@ -40,3 +40,50 @@ def test_lazy_package_names_resolve_and_unknown_ones_fail():
         sid.nothing  # noqa: B018
     with pytest.raises(AttributeError, match="'flexsim.animation' has no attribute 'nothing'"):
         anim.nothing  # noqa: B018
+
+
+@pytest.mark.parametrize("tool, failing", [("flexsim", ["run", "no-such-model.toml"]),
+                                           ("fembs", ["info", "no-such-mesh.msh"])])
+def test_own_command_line_skips_the_exit_collection_a_callers_argv_does_not(tool, failing):
+    # main() on the process's own command line (the console scripts) freezes the heap for
+    # the exit (fembs_py.process_exit); main(argv) from a test or a script leaves the
+    # caller's collector alone, also when the command fails
+    code = (
+        "import gc, sys\n"
+        f"from cli.{tool} import main\n"
+        "main(['--version'])\n"
+        f"assert main({failing!r}) == 1\n"
+        "print('ARGV', gc.isenabled(), gc.get_freeze_count())\n"
+        f"sys.argv = ['{tool}', '--version']\n"
+        "main()\n"
+        "print('OWN', gc.isenabled(), gc.get_freeze_count() > 1000)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    lines = [ln for ln in out.stdout.splitlines() if ln.startswith(("ARGV", "OWN"))]
+    assert lines == ["ARGV True 0", "OWN False True"], out.stdout + out.stderr
+
+
+def test_a_run_on_its_own_command_line_writes_whole_files(tmp_path):
+    # the process that skipped the exit collection still leaves a complete results file and
+    # PNG behind (both closed and renamed before main returns) and its log flushed
+    import h5py
+
+    model = tmp_path / "m.toml"
+    model.write_text(
+        "[simulation]\nt_end = 0.2\nintegrator = \"gen-alpha\"\noutput_step = 0.01\n"
+        "gravity = [0.0, -9.81, 0.0]\n"
+        "[bodies.bob]\ntype = \"rigid\"\nmass = 1.0\ninertia = [0.01, 0.01, 0.01]\n"
+        "position = [1.0, 0.0, 0.0]\n"
+        "[joints.pivot]\ntype = \"revolute\"\nbody1 = \"world\"\nbody2 = \"bob\"\n"
+        "frame2 = \"origin\"\naxis = [0.0, 0.0, 1.0]\n"
+        "[outputs]\nplot = true\nsignals = [\"joints.pivot.position\"]\n")
+    out = subprocess.run([sys.executable, "-m", "cli.flexsim", "-v", "run", str(model)],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "flexsim: INFO" in out.stderr or "flexsim: DEBUG" in out.stderr  # the log reached the pipe
+    with h5py.File(tmp_path / "m.results.h5", "r") as f:
+        assert f["stats"].attrs["status"] == "ok"
+        assert len(f["time"]) == 21
+    png = (tmp_path / "m.results.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and png.rstrip().endswith(b"IEND\xaeB`\x82")
+    assert not list(tmp_path.glob("*.part*")) and not list(tmp_path.glob(".*"))
