@@ -93,19 +93,53 @@ def _cpu_counters(cpus: set[int] | None = None) -> tuple[int, int, int]:
     return idle, total, n
 
 
+def _children_ticks(proc: str = "/proc") -> dict[int, int]:
+    """``{pid: user + system clock ticks}`` of this process's running child processes (Linux:
+    the ``/proc/PID/stat`` whose parent is this process); empty where that cannot be read."""
+    me = os.getpid()
+    out: dict[int, int] = {}
+    try:
+        entries = os.listdir(proc)
+    except OSError:
+        return out
+    for name in entries:
+        if not name.isdigit():
+            continue
+        try:
+            with open(os.path.join(proc, name, "stat"), encoding="ascii", errors="replace") as f:
+                text = f.read()
+            # after the command name in parentheses: state, ppid, ..., utime (14th), stime (15th)
+            fields = text.rsplit(")", 1)[1].split()
+            if int(fields[1]) == me:
+                out[int(name)] = int(fields[11]) + int(fields[12])
+        except (OSError, ValueError, IndexError):
+            continue  # ended meanwhile, or not readable
+    return out
+
+
 def idle_cores(window: float = IDLE_WINDOW) -> float | None:
     """How many of the CPUs this process may run on (its affinity mask) were idle over the
-    next ``window`` seconds (Linux: ``/proc/stat``); None where that cannot be read."""
+    next ``window`` seconds (Linux: ``/proc/stat``), counting what this process's own child
+    processes used meanwhile as idle; None where that cannot be read.
+
+    The children count as idle because they are this job's own start-up work, not another
+    job's load: ``flexsim run`` starts its plot worker (importing matplotlib, ~1 CPU-s) just
+    before the compile helper is decided, and counted as busy it kept every first run with a
+    plot from the helper on a 2-core machine (23.3 against 13.1 s wall for the slider crank).
+    """
     cpus = _affinity()
     try:
+        kids0 = _children_ticks()
         idle0, total0, n = _cpu_counters(cpus)
         time.sleep(window)
         idle1, total1, _ = _cpu_counters(cpus)
+        kids1 = _children_ticks()
     except (OSError, ValueError, IndexError):
         return None
     if total1 <= total0:
         return None
-    return n * (idle1 - idle0) / (total1 - total0)
+    ours = sum(max(0, kids1[pid] - kids0[pid]) for pid in kids1.keys() & kids0.keys())
+    return min(float(n), n * (idle1 - idle0 + ours) / (total1 - total0))
 
 
 def machine_info() -> str:

@@ -42,15 +42,11 @@ def test_usable_cores_are_the_affinity_mask_capped_by_the_quota(monkeypatch):
     assert ", 1 cores, " in machine.machine_info()
 
 
-def test_idle_cores_of_the_cpus_this_process_may_use(monkeypatch, tmp_path):
-    """Two reads of the per-CPU counters: idle ticks over all ticks, times the CPUs counted,
-    of the CPUs in the affinity mask only."""
+def _fake_proc_stat(monkeypatch, tmp_path, texts, cpus, children=None):
+    """``/proc/stat`` reads give ``texts`` in turn, the affinity mask is ``cpus`` and the child
+    processes' ticks are the dicts ``children`` in turn (default: no children)."""
     stat = tmp_path / "stat"
-    reads = iter([
-        "cpu  9 9 9 9 9 9 9 9\ncpu0 100 0 0 900 0 0 0 0 0 0\ncpu1 0 0 0 1000 0 0 0 0 0 0\n"
-        "cpu2 1000 0 0 0 0 0 0 0 0 0\nintr 5\n",
-        "cpu  9 9 9 9 9 9 9 9\ncpu0 100 0 0 1000 0 0 0 0 0 0\ncpu1 0 0 0 1100 0 0 0 0 0 0\n"
-        "cpu2 1100 0 0 0 0 0 0 0 0 0\nintr 5\n"])
+    reads = iter(texts)
     real_open = open
 
     def fake_open(path, *a, **k):
@@ -59,16 +55,27 @@ def test_idle_cores_of_the_cpus_this_process_may_use(monkeypatch, tmp_path):
             return real_open(stat, *a, **k)
         return real_open(path, *a, **k)
 
+    kids = iter(children or [{}, {}])
     monkeypatch.setattr("builtins.open", fake_open)
+    monkeypatch.setattr(machine, "_affinity", lambda: cpus)
+    monkeypatch.setattr(machine, "_children_ticks", lambda: next(kids))
+
+
+def test_idle_cores_of_the_cpus_this_process_may_use(monkeypatch, tmp_path):
+    """Two reads of the per-CPU counters: idle ticks over all ticks, times the CPUs counted,
+    of the CPUs in the affinity mask only."""
     # CPUs 0 and 1 idle, CPU 2 busy: of the mask {0, 1, 2} two are idle, of {1, 2} one
-    monkeypatch.setattr(machine, "_affinity", lambda: {0, 1, 2})
+    _fake_proc_stat(monkeypatch, tmp_path, [
+        "cpu  9 9 9 9 9 9 9 9\ncpu0 100 0 0 900 0 0 0 0 0 0\ncpu1 0 0 0 1000 0 0 0 0 0 0\n"
+        "cpu2 1000 0 0 0 0 0 0 0 0 0\nintr 5\n",
+        "cpu  9 9 9 9 9 9 9 9\ncpu0 100 0 0 1000 0 0 0 0 0 0\ncpu1 0 0 0 1100 0 0 0 0 0 0\n"
+        "cpu2 1100 0 0 0 0 0 0 0 0 0\nintr 5\n"], {0, 1, 2})
     assert machine.idle_cores(window=0.0) == pytest.approx(2.0)
     monkeypatch.undo()
-    reads = iter([
+    _fake_proc_stat(monkeypatch, tmp_path, [
         "cpu  9\ncpu0 100 0 0 900 0 0 0 0\ncpu1 0 0 0 1000 0 0 0 0\ncpu2 1000 0 0 0 0 0 0 0\n",
-        "cpu  9\ncpu0 100 0 0 1000 0 0 0 0\ncpu1 0 0 0 1100 0 0 0 0\ncpu2 1100 0 0 0 0 0 0 0\n"])
-    monkeypatch.setattr("builtins.open", fake_open)
-    monkeypatch.setattr(machine, "_affinity", lambda: {1, 2})
+        "cpu  9\ncpu0 100 0 0 1000 0 0 0 0\ncpu1 0 0 0 1100 0 0 0 0\ncpu2 1100 0 0 0 0 0 0 0\n"],
+        {1, 2})
     assert machine.idle_cores(window=0.0) == pytest.approx(1.0)
     monkeypatch.undo()
 
@@ -83,3 +90,41 @@ def test_idle_cores_is_none_without_the_counters_and_a_share_of_the_real_cpus(mo
     if os.path.exists("/proc/stat"):  # Linux: between none and every usable CPU
         idle = machine.idle_cores(window=0.05)
         assert idle is not None and -1e-9 <= idle <= len(os.sched_getaffinity(0)) + 1e-9
+
+
+def test_idle_cores_count_this_process_s_own_children_as_idle(monkeypatch, tmp_path):
+    """What a child process of this one (the plot worker's import) used in the window counts
+    as idle: CPU 0 idle, CPU 1 busy, 60 of CPU 1's 100 ticks the child's -> 1.6 idle cores; a
+    child that appears in the window only (456) has no earlier count and is left out."""
+    _fake_proc_stat(monkeypatch, tmp_path, [
+        "cpu  9\ncpu0 0 0 0 1000 0 0 0 0\ncpu1 1000 0 0 0 0 0 0 0\n",
+        "cpu  9\ncpu0 0 0 0 1100 0 0 0 0\ncpu1 1100 0 0 0 0 0 0 0\n"], {0, 1},
+        children=[{123: 50}, {123: 110, 456: 10}])
+    assert machine.idle_cores(window=0.0) == pytest.approx(1.6)
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="Linux /proc")
+def test_children_ticks_see_a_busy_child_and_not_its_own_child():
+    import subprocess
+    import sys
+    import time
+
+    # the child spins 0.3 s, then starts a grandchild that spins too and waits for it
+    code = ("import subprocess, sys, time\n"
+            "t = time.process_time()\n"
+            "while time.process_time() - t < 0.3: pass\n"
+            "g = subprocess.Popen([sys.executable, '-c', 'import time\\nt = time.process_time()\\n"
+            "while time.process_time() - t < 0.6: pass'])\n"
+            "print(g.pid, flush=True)\n"
+            "g.wait()\n")
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        grandchild = int(child.stdout.readline())
+        ticks = machine._children_ticks()
+        time.sleep(0.05)
+    finally:
+        child.wait()
+        child.stdout.close()
+    clk = os.sysconf("SC_CLK_TCK")
+    assert child.pid in ticks and grandchild not in ticks
+    assert ticks[child.pid] >= 0.2 * clk  # its 0.3 s spin, at the clock's resolution
