@@ -107,7 +107,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_plot and model.spec.outputs.plot and model.spec.outputs.signals:
         from cli.plot_worker import PlotWorker
 
-        worker = PlotWorker.start()  # imports matplotlib on the other core during the run
+        # imports matplotlib and makes the figure on the other core during the run
+        worker = PlotWorker.start(n_axes=len(model.spec.outputs.signals))
     try:
         # log lines (e.g. the compile notice of a first run) above the bar, not glued to it
         with stop_on_signals(), (bar.logging() if bar is not None else contextlib.nullcontext()):

@@ -3,9 +3,10 @@
 Importing matplotlib costs about 0.5 CPU-s, as much as half the integration of the slider
 crank. ``flexsim run`` therefore starts this worker before the run when it will plot:
 the worker imports matplotlib and :mod:`flexsim.plot` on the other core while the model
-integrates, then waits for one JSON line ``{"results": PATH}`` on stdin, draws with
-:func:`flexsim.plot.plot_signals` (the same function, hence the same PNG, written
-atomically) and answers one line, ``{"ok": PNG}`` or ``{"error": MESSAGE}`` (a
+integrates and makes the empty figure of the run's signals (``--axes N``, ~0.1 s of a
+six-signal plot), then waits for one JSON line ``{"results": PATH}`` on stdin, draws with
+:func:`flexsim.plot.plot_signals` into that figure (the same function, hence the same PNG,
+written atomically) and answers one line, ``{"ok": PNG}`` or ``{"error": MESSAGE}`` (a
 :class:`~flexsim.errors.FlexsimError`'s text, raised again by the caller). End of input
 without a request ends it without drawing; the caller kills a worker it will not need
 (the run failed early or was interrupted).
@@ -31,11 +32,14 @@ class PlotWorker:
         self.proc = proc
 
     @classmethod
-    def start(cls) -> PlotWorker | None:
+    def start(cls, n_axes: int | None = None) -> PlotWorker | None:
+        """The worker, or None if it cannot start; ``n_axes``: the signals the plot will have
+        (the worker makes that figure meanwhile; any other count works too, only slower)."""
         from flexsim.mbs.precompile import child_env
 
+        argv = [] if not n_axes else ["--axes", str(int(n_axes))]
         try:
-            proc = subprocess.Popen([sys.executable, "-m", "cli.plot_worker"], env=child_env(),
+            proc = subprocess.Popen([sys.executable, "-m", "cli.plot_worker", *argv], env=child_env(),
                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                     stderr=subprocess.PIPE, text=True)
         except OSError as exc:
@@ -78,23 +82,27 @@ class PlotWorker:
                 pipe.close()
 
 
-def main() -> int:
-    """The worker's side (``python -m cli.plot_worker``)."""
+def main(argv: list[str] | None = None) -> int:
+    """The worker's side (``python -m cli.plot_worker [--axes N]``)."""
     import signal
 
     # Ctrl-C reaches the whole process group: the caller decides (it ends the worker)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    args = sys.argv[1:] if argv is None else argv
+    n_axes = int(args[1]) if len(args) == 2 and args[0] == "--axes" else 0
     from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401  (the point: import now)
     from matplotlib.figure import Figure  # noqa: F401
 
     from flexsim.errors import FlexsimError
-    from flexsim.plot import plot_signals
+    from flexsim.plot import new_figure, plot_signals
+
+    prepared = new_figure(n_axes) if n_axes > 0 else None  # the figure too, while the run goes
 
     line = sys.stdin.readline()
     if not line.strip():
         return 0
     try:
-        answer = {"ok": str(plot_signals(json.loads(line)["results"]))}
+        answer = {"ok": str(plot_signals(json.loads(line)["results"], figure=prepared))}
     except FlexsimError as exc:
         answer = {"error": str(exc)}
     print(json.dumps(answer), flush=True)
@@ -102,4 +110,10 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        code = main()
+    finally:
+        from fembs_py.process_exit import skip_exit_collection
+
+        skip_exit_collection()  # the caller waits for this process's end
+    sys.exit(code)

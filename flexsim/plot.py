@@ -50,8 +50,35 @@ def _series(results: Results, name: str) -> tuple[np.ndarray, str, str]:
                        "a dataset path like bodies/NAME/position also works)")
 
 
+def new_figure(n_axes: int):
+    """``(figure, axes)``: the empty figure of :func:`plot_signals` for ``n_axes`` signals,
+    one subplot each over a shared time axis.
+
+    Made apart so that the plot worker (``cli.plot_worker``) can make it while the run
+    integrates: creating the axes and their first ticks is ~0.1 s of the ~0.5 s a plot of six
+    signals takes after the run. The PNG is the same either way (the same calls, made earlier).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if n_axes < 1:
+        raise ValueError(f"a figure needs at least one signal, got {n_axes}")
+    # Fixed margins in inches, not matplotlib's constrained layout: that layout measures every
+    # tick label of every subplot and took half the plotting time (six signals: 1.43 -> 0.65
+    # CPU-s on a loaded 2-core machine). The y label sits left of tick labels up to ~9
+    # characters ("-1.25e-05").
+    height = 1.9 * n_axes + 0.8
+    fig = Figure(figsize=(8.0, height))
+    FigureCanvasAgg(fig)
+    fig.subplots_adjust(left=0.95 / 8.0, right=1.0 - 0.15 / 8.0, bottom=0.5 / height,
+                        top=1.0 - 0.4 / height, hspace=0.2)
+    axes = fig.subplots(n_axes, 1, sharex=True, squeeze=False)[:, 0]
+    return fig, axes
+
+
 def plot_signals(results: Results | str | os.PathLike, output: str | os.PathLike | None = None,
-                 signals: Sequence[str] | None = None, *, dpi: int = 120) -> Path:
+                 signals: Sequence[str] | None = None, *, dpi: int = 120,
+                 figure=None) -> Path:
     """Draw signals of a results file to a PNG.
 
     Parameters
@@ -64,6 +91,9 @@ def plot_signals(results: Results | str | os.PathLike, output: str | os.PathLike
         Names to draw: requested signal strings, or dataset paths
         (``bodies/NAME/position``: every column in one subplot). Default: every
         recorded signal.
+    figure
+        An unused ``(figure, axes)`` of :func:`new_figure`, drawn into if it has one axes
+        per signal (else a new one is made); each figure serves one PNG.
 
     Returns
     -------
@@ -75,9 +105,6 @@ def plot_signals(results: Results | str | os.PathLike, output: str | os.PathLike
     ResultsError
         No signal to draw, or a name the file does not have.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     if not isinstance(results, Results):
         results = read_results(results)
     names = list(results.signals) if not signals else list(signals)
@@ -88,16 +115,9 @@ def plot_signals(results: Results | str | os.PathLike, output: str | os.PathLike
     output = check_plot_output(output if output is not None else default_plot_path(results.path),
                                {results.path: "the results file"})
 
-    # Fixed margins in inches, not matplotlib's constrained layout: that layout measures every
-    # tick label of every subplot and took half the plotting time (six signals: 1.43 -> 0.65
-    # CPU-s on a loaded 2-core machine). The y label sits left of tick labels up to ~9
-    # characters ("-1.25e-05").
-    height = 1.9 * len(series) + 0.8
-    fig = Figure(figsize=(8.0, height))
-    FigureCanvasAgg(fig)
-    fig.subplots_adjust(left=0.95 / 8.0, right=1.0 - 0.15 / 8.0, bottom=0.5 / height,
-                        top=1.0 - 0.4 / height, hspace=0.2)
-    axes = fig.subplots(len(series), 1, sharex=True, squeeze=False)[:, 0]
+    fits = figure is not None and len(figure[1]) == len(series) and \
+        not any(ax.has_data() for ax in figure[1])
+    fig, axes = figure if fits else new_figure(len(series))
     for ax, (data, label, unit) in zip(axes, series):
         lines = ax.plot(results.time, data, lw=1.2)
         if len(lines) > 1:

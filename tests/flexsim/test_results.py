@@ -257,6 +257,27 @@ def test_plot_png(model, tmp_path):
     assert not (tmp_path / "q.png").exists()
 
 
+def test_a_figure_made_beforehand_gives_the_same_png(model, tmp_path):
+    # the plot worker makes the figure while the run integrates (flexsim.plot.new_figure);
+    # drawn into, it must give the bytes of a figure made afterwards; one of the wrong size,
+    # or one already drawn into, is not used
+    from flexsim.plot import new_figure, plot_signals
+
+    path = tmp_path / "r.h5"
+    write(model, path, np.arange(30) * 0.01)
+    fresh = plot_signals(path, tmp_path / "fresh.png").read_bytes()
+    n = len(read_results(path).signals)
+    used = new_figure(n)
+    assert plot_signals(path, tmp_path / "early.png", figure=used).read_bytes() == fresh
+    assert any(ax.has_data() for ax in used[1])  # it was drawn into, not a copy
+    assert plot_signals(path, tmp_path / "again.png", figure=used).read_bytes() == fresh
+    wrong = new_figure(n + 1)
+    assert plot_signals(path, tmp_path / "wrong.png", figure=wrong).read_bytes() == fresh
+    assert not any(ax.has_data() for ax in wrong[1])
+    with pytest.raises(ValueError, match="at least one signal, got 0"):
+        new_figure(0)
+
+
 def test_signals_in_the_record_are_stored_as_given(model, tmp_path):
     # The simulator may compute signals itself ("signals/<text>" in the record); the writer then
     # stores its values (here deliberately different from the writer's own formula) and adds units.
