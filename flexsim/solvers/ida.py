@@ -172,9 +172,11 @@ class MatrixWatch:
         if matrices - m0 <= self.share * (steps - s0):
             return None
         self.said = True
-        return (f"integrator 'ida' at t = {t:.6g} s: a new iteration matrix at {matrices - m0} of the "
-                f"last {steps - s0} steps (its Newton iteration keeps failing); the run may take many "
-                f"times its usual CPU time: radau-index1, or another tolerance, may do better here")
+        # matrices are also formed at attempts IDA rejected, so there can be more than steps
+        return (f"integrator 'ida' at t = {t:.6g} s: {matrices - m0} new iteration matrices in the "
+                f"last {steps - s0} accepted steps (its Newton iteration keeps failing); the run may "
+                f"take many times its usual CPU time: radau-index1, or another tolerance, may do "
+                f"better here")
 
 
 @register("ida")

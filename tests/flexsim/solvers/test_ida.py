@@ -162,9 +162,13 @@ def test_matrix_watch_says_once_when_most_steps_form_a_new_matrix():
     w = MatrixWatch(steps=10, share=0.5)
     assert w.update(0.1, 10, 3) is None            # 3 of 10: healthy
     assert w.update(0.15, 15, 12) is None          # window not full yet
-    said = w.update(0.2, 20, 12)                   # 9 of the last 10 steps
-    assert said is not None and "t = 0.2 s" in said and "9 of the last 10 steps" in said
+    said = w.update(0.2, 20, 12)                   # 9 in the last 10 steps
+    assert said is not None and "t = 0.2 s" in said
+    assert "9 new iteration matrices in the last 10 accepted steps" in said
     assert w.update(0.3, 30, 22) is None           # said once
+    # matrices formed at rejected attempts too: more matrices than steps is a count, not a share
+    said = MatrixWatch(steps=200, share=0.5).update(0.17, 200, 394)
+    assert "394 new iteration matrices in the last 200 accepted steps" in said
 
 
 def test_a_struggling_run_is_reported(monkeypatch, caplog):
@@ -178,6 +182,6 @@ def test_a_struggling_run_is_reported(monkeypatch, caplog):
     monkeypatch.setattr(ida, "MATRIX_WATCH_SHARE", -1.0)
     with caplog.at_level(logging.WARNING, logger="flexsim.solvers.ida"):
         st, _ = _pendulum(1e-5)
-    said = [r.getMessage() for r in caplog.records if "new iteration matrix" in r.getMessage()]
+    said = [r.getMessage() for r in caplog.records if "new iteration matrices" in r.getMessage()]
     assert len(said) == 1 and "radau-index1" in said[0]
     assert st.status == "ok"
