@@ -276,7 +276,7 @@ def vs_ccx(dofs: float, repeat: int, ccx: str, threads: int, modes: int) -> int:
     if exe is None:
         print(f"CalculiX {ccx!r} not found (Debian: apt-get install calculix-ccx; or --ccx PATH)", file=sys.stderr)
         return 2
-    fembs = [sys.executable, "-c", "import sys; from cli.fembs import main; sys.exit(main())"]
+    fembs = [sys.executable, "-c", "import sys; from cli.fembs import console_main; sys.exit(console_main())"]
     size = SIZE_REF * (DOF_REF / dofs) ** (1 / SIZE_EXPONENT)
     with tempfile.TemporaryDirectory() as d:
         work = Path(d)

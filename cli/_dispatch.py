@@ -11,7 +11,7 @@ import argparse
 import importlib
 import logging
 import sys
-from typing import Sequence
+from typing import Callable, Sequence
 
 
 def build_parser(prog: str, description: str, subcommands: dict[str, str]) -> argparse.ArgumentParser:
@@ -41,23 +41,7 @@ def run_main(
     version: str,
     argv: Sequence[str] | None = None,
 ) -> int:
-    """Parse ``argv``, run the subcommand and map known errors to exit code 1.
-
-    ``argv`` None means the process's own command line (the console scripts, ``python -m
-    cli.flexsim``): the process ends after this, so the collector's passes at exit are
-    skipped (:mod:`fembs_py.process_exit`, 0.2-0.3 s a run). A caller passing ``argv`` (tests,
-    scripts) keeps its process as it was.
-    """
-    try:
-        return _run_main(prog, description, subcommands, known_errors, version, argv)
-    finally:
-        if argv is None:
-            from fembs_py.process_exit import skip_exit_collection
-
-            skip_exit_collection()
-
-
-def _run_main(prog, description, subcommands, known_errors, version, argv) -> int:
+    """Parse ``argv``, run the subcommand and map known errors to exit code 1."""
     parser = build_parser(prog, description, subcommands)
     args = parser.parse_args(argv)
     logging.basicConfig(
@@ -85,3 +69,16 @@ def _run_main(prog, description, subcommands, known_errors, version, argv) -> in
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+
+
+def run_console(main: Callable[[], int]) -> int:
+    """``main()`` on the process's own command line, for a console script that ends the
+    process with the code returned: the collector's passes at exit are skipped afterwards
+    (:mod:`fembs_py.process_exit`, 0.2-0.3 s a run). ``main`` itself has no such effect, so a
+    script or a test calling it keeps its process as it was."""
+    try:
+        return main()
+    finally:
+        from fembs_py.process_exit import skip_exit_collection
+
+        skip_exit_collection()

@@ -45,6 +45,9 @@ class PlotWorker:
         except OSError as exc:
             log.debug("no plot worker (%s)", exc)
             return None
+        from flexsim.machine import count_as_own
+
+        count_as_own(proc.pid)  # its import is this run's work: the compile helper may still start
         return cls(proc)
 
     def plot(self, results: Path) -> Path:
@@ -57,11 +60,15 @@ class PlotWorker:
         """
         from flexsim.errors import FlexsimError
 
+        from flexsim.machine import forget_own
+
         try:
             out, err = self.proc.communicate(json.dumps({"results": str(results)}) + "\n")
             answer = json.loads(out.strip().splitlines()[-1]) if out.strip() else {}
         except (OSError, ValueError) as exc:
             answer, err = {}, str(exc)
+        finally:
+            forget_own(self.proc.pid)
         if "ok" in answer:
             return Path(answer["ok"])
         if "error" in answer:
@@ -74,6 +81,9 @@ class PlotWorker:
     def close(self) -> None:
         """End the worker if it still runs: no request will come (the run failed early or
         was interrupted), so its import is of no use; killed, not waited for."""
+        from flexsim.machine import forget_own
+
+        forget_own(self.proc.pid)
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait()
@@ -88,8 +98,10 @@ def main(argv: list[str] | None = None) -> int:
 
     # Ctrl-C reaches the whole process group: the caller decides (it ends the worker)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    args = sys.argv[1:] if argv is None else argv
-    n_axes = int(args[1]) if len(args) == 2 and args[0] == "--axes" else 0
+    args = sys.argv[1:] if argv is None else list(argv)
+    if args and not (len(args) == 2 and args[0] == "--axes" and args[1].isdigit()):
+        raise SystemExit(f"cli.plot_worker: expected no arguments or --axes N, got {args}")
+    n_axes = int(args[1]) if args else 0
     from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401  (the point: import now)
     from matplotlib.figure import Figure  # noqa: F401
 

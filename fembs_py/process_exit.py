@@ -22,9 +22,10 @@ Only objects kept alive by reference cycles are left to the operating system, wh
 the whole process back anyway. Every file the toolchain writes is closed (and renamed into
 place) before the command returns, so none depends on a collector pass at exit.
 
-Only for a process that is ending: the command lines call it after their command, the plot
-worker and the compile helper after their one job. Library code and tests never call it
-(a frozen object is never collected while the process lives on).
+Only for a process that is ending: the console scripts after their command
+(``cli.flexsim.console_main``, ``cli.fembs.console_main``; ``main`` itself, as tests and scripts
+call it, does not), the plot worker and the compile helper after their one job. Library code
+never calls it (a frozen object is never collected while the process lives on).
 """
 
 from __future__ import annotations

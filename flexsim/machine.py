@@ -93,52 +93,61 @@ def _cpu_counters(cpus: set[int] | None = None) -> tuple[int, int, int]:
     return idle, total, n
 
 
-def _children_ticks(proc: str = "/proc") -> dict[int, int]:
-    """``{pid: user + system clock ticks}`` of this process's running child processes (Linux:
-    the ``/proc/PID/stat`` whose parent is this process); empty where that cannot be read."""
-    me = os.getpid()
+#: Process ids of the helper processes flexsim started for the job at hand (the plot worker of
+#: ``flexsim run``): :func:`idle_cores` counts what they use as idle (see there).
+_OWN_PIDS: set[int] = set()
+
+
+def count_as_own(pid: int) -> None:
+    """Count the CPU use of process ``pid`` (one flexsim started) as idle in :func:`idle_cores`."""
+    _OWN_PIDS.add(int(pid))
+
+
+def forget_own(pid: int) -> None:
+    """Undo :func:`count_as_own` (the process ended or is about to)."""
+    _OWN_PIDS.discard(int(pid))
+
+
+def _own_ticks(proc: str = "/proc") -> dict[int, int]:
+    """``{pid: user + system clock ticks}`` of the running processes of :func:`count_as_own`
+    (Linux ``/proc/PID/stat``; a process that ended is left out)."""
     out: dict[int, int] = {}
-    try:
-        entries = os.listdir(proc)
-    except OSError:
-        return out
-    for name in entries:
-        if not name.isdigit():
-            continue
+    for pid in tuple(_OWN_PIDS):
         try:
-            with open(os.path.join(proc, name, "stat"), encoding="ascii", errors="replace") as f:
+            with open(os.path.join(proc, str(pid), "stat"), encoding="ascii", errors="replace") as f:
                 text = f.read()
             # after the command name in parentheses: state, ppid, ..., utime (14th), stime (15th)
             fields = text.rsplit(")", 1)[1].split()
-            if int(fields[1]) == me:
-                out[int(name)] = int(fields[11]) + int(fields[12])
+            if fields[0] not in ("Z", "X"):
+                out[pid] = int(fields[11]) + int(fields[12])
         except (OSError, ValueError, IndexError):
-            continue  # ended meanwhile, or not readable
+            continue
     return out
 
 
 def idle_cores(window: float = IDLE_WINDOW) -> float | None:
     """How many of the CPUs this process may run on (its affinity mask) were idle over the
-    next ``window`` seconds (Linux: ``/proc/stat``), counting what this process's own child
-    processes used meanwhile as idle; None where that cannot be read.
+    next ``window`` seconds (Linux: ``/proc/stat``), counting what flexsim's own helper
+    processes (:func:`count_as_own`) used meanwhile as idle; None where that cannot be read.
 
-    The children count as idle because they are this job's own start-up work, not another
-    job's load: ``flexsim run`` starts its plot worker (importing matplotlib, ~1 CPU-s) just
-    before the compile helper is decided, and counted as busy it kept every first run with a
-    plot from the helper on a 2-core machine (23.3 against 13.1 s wall for the slider crank).
+    They count as idle because they are this job's start-up work, not another job's load:
+    ``flexsim run`` starts its plot worker (importing matplotlib, ~1 CPU-s) just before the
+    compile helper is decided, and counted as busy it kept every first run with a plot from
+    the helper on a 2-core machine (23.3 against 13.1 s wall for the slider crank). Their
+    ticks are read inside the counters' window, so any error counts them short (busy).
     """
     cpus = _affinity()
     try:
-        kids0 = _children_ticks()
         idle0, total0, n = _cpu_counters(cpus)
+        own0 = _own_ticks()
         time.sleep(window)
+        own1 = _own_ticks()
         idle1, total1, _ = _cpu_counters(cpus)
-        kids1 = _children_ticks()
     except (OSError, ValueError, IndexError):
         return None
     if total1 <= total0:
         return None
-    ours = sum(max(0, kids1[pid] - kids0[pid]) for pid in kids1.keys() & kids0.keys())
+    ours = sum(max(0, own1[pid] - own0[pid]) for pid in own1.keys() & own0.keys())
     return min(float(n), n * (idle1 - idle0 + ours) / (total1 - total0))
 
 

@@ -127,7 +127,7 @@ def wanted() -> bool:
     """Whether to use a helper process: ``FLEXSIM_COMPILE_HELPER`` = ``1`` always, ``0``
     never; unset (``auto``): when this process may use two cores (its affinity mask and its
     container's CPU quota: :func:`flexsim.machine.usable_cores`) and two of them are idle now
-    (:func:`flexsim.machine.idle_cores` >= 1.5 over 0.1 s, what this process's own children
+    (:func:`flexsim.machine.idle_cores` >= 1.5 over 0.1 s, what flexsim's own helper processes
     use counted as idle: the plot worker ``flexsim run`` has just started; where that cannot be read, the
     1-minute load average below the usable cores minus one). On a busy machine the helper
     would only add the work both processes do to the compile. The load average alone is not

@@ -59,7 +59,8 @@ log = logging.getLogger(__name__)
 ALG_ATOL = 1e12
 #: steps of the window in which :class:`MatrixWatch` counts the iteration matrices formed
 MATRIX_WATCH_STEPS = 200
-#: share of those steps with a new matrix above which the run is reported as struggling
+#: new matrices per accepted step of a window above which the run is reported as struggling
+#: (matrices of rejected attempts count too, so the ratio can exceed 1)
 MATRIX_WATCH_SHARE = 0.5
 #: IDA return flags (SUNDIALS ida.h)
 _ROOT_RETURN = 2
@@ -155,7 +156,7 @@ class MatrixWatch:
     iteration keeps failing with fresh matrices (docs/theory-simulator.md 5.5: the engine at
     1e-5), and the run then costs many times what it should. Counted over windows of
     ``steps`` accepted steps; :meth:`update` returns the warning text the first time a window's
-    share of matrices exceeds ``share``, else None.
+    matrices per accepted step exceed ``share``, else None.
     """
 
     def __init__(self, steps: int | None = None, share: float | None = None):

@@ -44,28 +44,31 @@ def test_lazy_package_names_resolve_and_unknown_ones_fail():
 
 @pytest.mark.parametrize("tool, failing", [("flexsim", ["run", "no-such-model.toml"]),
                                            ("fembs", ["info", "no-such-mesh.msh"])])
-def test_own_command_line_skips_the_exit_collection_a_callers_argv_does_not(tool, failing):
-    # main() on the process's own command line (the console scripts) freezes the heap for
-    # the exit (fembs_py.process_exit); main(argv) from a test or a script leaves the
-    # caller's collector alone, also when the command fails
+def test_the_console_script_skips_the_exit_collection_main_does_not(tool, failing):
+    # console_main (the console scripts, python -m cli.TOOL) freezes the heap for the exit
+    # (fembs_py.process_exit); main, with argv or on sys.argv, leaves a caller's collector
+    # alone, also when the command fails
     code = (
         "import gc, sys\n"
-        f"from cli.{tool} import main\n"
+        f"from cli.{tool} import console_main, main\n"
         "main(['--version'])\n"
         f"assert main({failing!r}) == 1\n"
-        "print('ARGV', gc.isenabled(), gc.get_freeze_count())\n"
         f"sys.argv = ['{tool}', '--version']\n"
         "main()\n"
-        "print('OWN', gc.isenabled(), gc.get_freeze_count() > 1000)\n"
+        "print('MAIN', gc.isenabled(), gc.get_freeze_count())\n"
+        f"sys.argv = ['{tool}'] + {failing!r}\n"
+        "assert console_main() == 1\n"
+        "print('CONSOLE', gc.isenabled(), gc.get_freeze_count() > 1000)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    lines = [ln for ln in out.stdout.splitlines() if ln.startswith(("ARGV", "OWN"))]
-    assert lines == ["ARGV True 0", "OWN False True"], out.stdout + out.stderr
+    lines = [ln for ln in out.stdout.splitlines() if ln.startswith(("MAIN", "CONSOLE"))]
+    assert lines == ["MAIN True 0", "CONSOLE False True"], out.stdout + out.stderr
 
 
+@pytest.mark.slow
 def test_a_run_on_its_own_command_line_writes_whole_files(tmp_path):
-    # the process that skipped the exit collection still leaves a complete results file and
-    # PNG behind (both closed and renamed before main returns) and its log flushed
+    # the process that skips the exit collection (python -m cli.flexsim: console_main) leaves
+    # a complete results file and PNG behind, no temporary file, and its summary printed
     import h5py
 
     model = tmp_path / "m.toml"
@@ -77,10 +80,10 @@ def test_a_run_on_its_own_command_line_writes_whole_files(tmp_path):
         "[joints.pivot]\ntype = \"revolute\"\nbody1 = \"world\"\nbody2 = \"bob\"\n"
         "frame2 = \"origin\"\naxis = [0.0, 0.0, 1.0]\n"
         "[outputs]\nplot = true\nsignals = [\"joints.pivot.position\"]\n")
-    out = subprocess.run([sys.executable, "-m", "cli.flexsim", "-v", "run", str(model)],
+    out = subprocess.run([sys.executable, "-m", "cli.flexsim", "run", str(model)],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    assert "flexsim: INFO" in out.stderr or "flexsim: DEBUG" in out.stderr  # the log reached the pipe
+    assert "m.results.png" in out.stdout  # the summary's last lines, printed before the exit
     with h5py.File(tmp_path / "m.results.h5", "r") as f:
         assert f["stats"].attrs["status"] == "ok"
         assert len(f["time"]) == 21

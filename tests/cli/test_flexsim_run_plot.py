@@ -157,3 +157,38 @@ def test_the_plot_worker_reports_errors_and_ends_without_a_request(tmp_path):
     # end of input without a request: the worker exits by itself without drawing
     quiet = PlotWorker.start()
     assert quiet.proc.communicate("", timeout=600)[0] == "" and quiet.proc.returncode == 0
+
+
+def test_the_plot_worker_draws_into_the_figure_it_made_beforehand(fake, tmp_path, monkeypatch,
+                                                                    capsys):
+    """The worker's side in this process: with ``--axes N`` it makes the figure before the
+    request and plot_signals draws into it (one figure made in all); a wrong count costs a
+    second figure, not a different PNG; malformed arguments are refused by name."""
+    import io
+    import json
+    import signal
+
+    import flexsim.plot
+    from cli import plot_worker
+    from flexsim.results import read_results
+
+    model = helpers.pendulum_model(tmp_path, t_end=0.1)
+    out = tmp_path / "out.h5"
+    assert main(["run", str(model), "-o", str(out), "--no-plot"]) == 0
+    n = len(read_results(out).signals)
+    made = []
+    real = flexsim.plot.new_figure
+    monkeypatch.setattr(flexsim.plot, "new_figure", lambda k: made.append(k) or real(k))
+    monkeypatch.setattr(signal, "signal", lambda *a: None)  # the worker ignores Ctrl-C; not here
+    pngs = {}
+    for axes in (n, n + 1):
+        made.clear()
+        monkeypatch.setattr(sys, "stdin", io.StringIO(json.dumps({"results": str(out)}) + "\n"))
+        capsys.readouterr()
+        assert plot_worker.main(["--axes", str(axes)]) == 0
+        answer = json.loads(capsys.readouterr().out.strip())
+        pngs[axes] = Path(answer["ok"]).read_bytes()
+        assert made == ([n] if axes == n else [n + 1, n])
+    assert pngs[n] == pngs[n + 1]
+    with pytest.raises(SystemExit, match=r"expected no arguments or --axes N, got \['--axes', 'x'\]"):
+        plot_worker.main(["--axes", "x"])

@@ -43,8 +43,8 @@ def test_usable_cores_are_the_affinity_mask_capped_by_the_quota(monkeypatch):
 
 
 def _fake_proc_stat(monkeypatch, tmp_path, texts, cpus, children=None):
-    """``/proc/stat`` reads give ``texts`` in turn, the affinity mask is ``cpus`` and the child
-    processes' ticks are the dicts ``children`` in turn (default: no children)."""
+    """``/proc/stat`` reads give ``texts`` in turn, the affinity mask is ``cpus`` and the own
+    helper processes' ticks are the dicts ``children`` in turn (default: none)."""
     stat = tmp_path / "stat"
     reads = iter(texts)
     real_open = open
@@ -58,7 +58,7 @@ def _fake_proc_stat(monkeypatch, tmp_path, texts, cpus, children=None):
     kids = iter(children or [{}, {}])
     monkeypatch.setattr("builtins.open", fake_open)
     monkeypatch.setattr(machine, "_affinity", lambda: cpus)
-    monkeypatch.setattr(machine, "_children_ticks", lambda: next(kids))
+    monkeypatch.setattr(machine, "_own_ticks", lambda: next(kids))
 
 
 def test_idle_cores_of_the_cpus_this_process_may_use(monkeypatch, tmp_path):
@@ -92,39 +92,54 @@ def test_idle_cores_is_none_without_the_counters_and_a_share_of_the_real_cpus(mo
         assert idle is not None and -1e-9 <= idle <= len(os.sched_getaffinity(0)) + 1e-9
 
 
-def test_idle_cores_count_this_process_s_own_children_as_idle(monkeypatch, tmp_path):
-    """What a child process of this one (the plot worker's import) used in the window counts
-    as idle: CPU 0 idle, CPU 1 busy, 60 of CPU 1's 100 ticks the child's -> 1.6 idle cores; a
-    child that appears in the window only (456) has no earlier count and is left out."""
-    _fake_proc_stat(monkeypatch, tmp_path, [
-        "cpu  9\ncpu0 0 0 0 1000 0 0 0 0\ncpu1 1000 0 0 0 0 0 0 0\n",
-        "cpu  9\ncpu0 0 0 0 1100 0 0 0 0\ncpu1 1100 0 0 0 0 0 0 0\n"], {0, 1},
-        children=[{123: 50}, {123: 110, 456: 10}])
+def test_idle_cores_count_flexsim_s_own_helper_processes_as_idle(monkeypatch, tmp_path):
+    """What a helper process flexsim started (the plot worker's import) used in the window
+    counts as idle: CPU 0 idle, CPU 1 busy, 60 of CPU 1's 100 ticks the helper's -> 1.6 idle
+    cores. One seen at the second read only (456) or at the first only (789, ended) has no
+    difference to count and stays busy; the result is capped at the CPUs counted."""
+    texts = ["cpu  9\ncpu0 0 0 0 1000 0 0 0 0\ncpu1 1000 0 0 0 0 0 0 0\n",
+             "cpu  9\ncpu0 0 0 0 1100 0 0 0 0\ncpu1 1100 0 0 0 0 0 0 0\n"]
+    _fake_proc_stat(monkeypatch, tmp_path, texts, {0, 1},
+                    children=[{123: 50, 789: 0}, {123: 110, 456: 10}])
     assert machine.idle_cores(window=0.0) == pytest.approx(1.6)
+    monkeypatch.undo()
+    _fake_proc_stat(monkeypatch, tmp_path, texts, {0, 1}, children=[{123: 0}, {123: 500}])
+    assert machine.idle_cores(window=0.0) == pytest.approx(2.0)
 
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/stat"), reason="Linux /proc")
-def test_children_ticks_see_a_busy_child_and_not_its_own_child():
+def test_own_ticks_are_those_of_the_processes_counted_as_own():
     import subprocess
     import sys
     import time
 
-    # the child spins 0.3 s, then starts a grandchild that spins too and waits for it
-    code = ("import subprocess, sys, time\n"
-            "t = time.process_time()\n"
-            "while time.process_time() - t < 0.3: pass\n"
-            "g = subprocess.Popen([sys.executable, '-c', 'import time\\nt = time.process_time()\\n"
-            "while time.process_time() - t < 0.6: pass'])\n"
-            "print(g.pid, flush=True)\n"
-            "g.wait()\n")
-    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    spin = "import time\nt = time.process_time()\nwhile time.process_time() - t < 0.3: pass\n"
+    ours = subprocess.Popen([sys.executable, "-c", spin])
+    other = subprocess.Popen([sys.executable, "-c", spin])
+    machine.count_as_own(ours.pid)
+    busy = spinning = None
     try:
-        grandchild = int(child.stdout.readline())
-        ticks = machine._children_ticks()
-        time.sleep(0.05)
+        ours.wait()
+        other.wait()
+        # both ended and reaped: nothing to read any more
+        assert machine._own_ticks() == {}
+        busy = subprocess.Popen([sys.executable, "-c", spin + "import sys\nsys.stdin.read()\n"],
+                                stdin=subprocess.PIPE)
+        machine.count_as_own(busy.pid)
+        spinning = subprocess.Popen([sys.executable, "-c", spin + "import sys\nsys.stdin.read()\n"],
+                                    stdin=subprocess.PIPE)  # not counted as own
+        clk = os.sysconf("SC_CLK_TCK")
+        ticks = {}
+        for _ in range(200):  # until its 0.3 s of CPU are in (a loaded machine is slower)
+            ticks = machine._own_ticks()
+            if ticks.get(busy.pid, 0) >= 0.25 * clk:
+                break
+            time.sleep(0.05)
+        assert set(ticks) == {busy.pid} and ticks[busy.pid] >= 0.25 * clk
+        machine.forget_own(busy.pid)
+        assert machine._own_ticks() == {}
     finally:
-        child.wait()
-        child.stdout.close()
-    clk = os.sysconf("SC_CLK_TCK")
-    assert child.pid in ticks and grandchild not in ticks
-    assert ticks[child.pid] >= 0.2 * clk  # its 0.3 s spin, at the clock's resolution
+        for p in (q for q in (ours, other, busy, spinning) if q is not None):
+            machine.forget_own(p.pid)
+            if p.poll() is None:
+                p.communicate(b"")
