@@ -11,7 +11,7 @@ import argparse
 import importlib
 import logging
 import sys
-from typing import Callable, Sequence
+from typing import Sequence
 
 
 def build_parser(prog: str, description: str, subcommands: dict[str, str]) -> argparse.ArgumentParser:
@@ -69,16 +69,3 @@ def run_main(
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
-
-
-def run_console(main: Callable[[], int]) -> int:
-    """``main()`` on the process's own command line, for a console script that ends the
-    process with the code returned: the collector's passes at exit are skipped afterwards
-    (:mod:`fembs_py.process_exit`, 0.2-0.3 s a run). ``main`` itself has no such effect, so a
-    script or a test calling it keeps its process as it was."""
-    try:
-        return main()
-    finally:
-        from fembs_py.process_exit import skip_exit_collection
-
-        skip_exit_collection()

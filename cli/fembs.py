@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from typing import Sequence
 
-from ._dispatch import run_console, run_main
+from ._dispatch import run_main
 
 SUBCOMMANDS = {
     "info": ("cli.fembs_info", "summarize a SID file (mass, inertia, modes, nodes; --check)"),
@@ -27,8 +27,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def console_main() -> int:
     """The ``fembs`` console script (and ``python -m cli.fembs``): :func:`main` on the process's
-    own command line, its exit without the collector's passes (:func:`run_console`)."""
-    return run_console(main)
+    own command line, its exit without the collector's passes
+    (:func:`fembs_py.process_exit.last_job`; ``main`` itself leaves a caller's collector alone)."""
+    from fembs_py.process_exit import last_job
+
+    return last_job(main)
 
 
 if __name__ == "__main__":

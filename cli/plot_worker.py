@@ -59,7 +59,6 @@ class PlotWorker:
             What :func:`flexsim.plot.plot_signals` raised in the worker.
         """
         from flexsim.errors import FlexsimError
-
         from flexsim.machine import forget_own
 
         try:
@@ -122,10 +121,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        code = main()
-    finally:
-        from fembs_py.process_exit import skip_exit_collection
+    from fembs_py.process_exit import last_job
 
-        skip_exit_collection()  # the caller waits for this process's end
-    sys.exit(code)
+    sys.exit(last_job(main))  # the caller waits for this process's end

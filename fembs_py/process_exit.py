@@ -31,9 +31,22 @@ never calls it (a frozen object is never collected while the process lives on).
 from __future__ import annotations
 
 import gc
+from typing import Callable, TypeVar
+
+T = TypeVar("T")
 
 
 def skip_exit_collection() -> None:
     """Freeze the heap and switch the collector off: the process is about to exit."""
     gc.disable()
     gc.freeze()
+
+
+def last_job(job: Callable[[], T]) -> T:
+    """``job()``, the process's last work, then :func:`skip_exit_collection` however it ended
+    (returned, raised, interrupted): the console scripts, the plot worker and the compile
+    helper end this way."""
+    try:
+        return job()
+    finally:
+        skip_exit_collection()

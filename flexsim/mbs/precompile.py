@@ -106,12 +106,9 @@ def helper_main() -> None:
     """The helper process's work (:class:`Helper`): compile, then exit without the collector's
     passes at exit (:mod:`fembs_py.process_exit`: 0.35 -> 0.06 s measured), since the caller
     waits for this process's end."""
-    from fembs_py.process_exit import skip_exit_collection
+    from fembs_py.process_exit import last_job
 
-    try:
-        compile_rows()
-    finally:
-        skip_exit_collection()
+    last_job(compile_rows)
 
 
 def child_env(**extra: str) -> dict[str, str]:

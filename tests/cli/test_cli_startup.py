@@ -65,6 +65,23 @@ def test_the_console_script_skips_the_exit_collection_main_does_not(tool, failin
     assert lines == ["MAIN True 0", "CONSOLE False True"], out.stdout + out.stderr
 
 
+def test_last_job_freezes_also_when_the_job_raises():
+    # the compile helper and the plot worker end through last_job: a failing job still
+    # leaves the process without the exit collection, and its exception goes on
+    code = (
+        "import gc\n"
+        "from fembs_py.process_exit import last_job\n"
+        "assert last_job(lambda: 7) == 7 and not gc.isenabled()\n"
+        "gc.enable(); gc.unfreeze()\n"
+        "try:\n"
+        "    last_job(lambda: 1 / 0)\n"
+        "except ZeroDivisionError:\n"
+        "    print('RAISED', gc.isenabled(), gc.get_freeze_count() > 1000)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "RAISED False True", out.stdout + out.stderr
+
+
 @pytest.mark.slow
 def test_a_run_on_its_own_command_line_writes_whole_files(tmp_path):
     # the process that skips the exit collection (python -m cli.flexsim: console_main) leaves
